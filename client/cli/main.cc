@@ -1,0 +1,28 @@
+// perch: the command line of the Perch landing-envelope tool.
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+
+#include "build_info.h"
+#include "client/cli/simulate_command.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"perch: landing envelopes for perching MAVs (planar opposed-grip model)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version",
+                       std::string("perch ") + perch::kPerchVersion + " (" + perch::kGitCommit +
+                           ", " + perch::kBuildType + ")\n" + perch::kSundialsBuild);
+  int exit_code = 0;
+  perch::cli::AddSimulateCommand(app, &exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;  // usage errors are bad input
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "perch: internal error: %s\n", e.what());
+    return 1;
+  }
+  return exit_code;
+}

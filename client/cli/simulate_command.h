@@ -1,0 +1,34 @@
+// `perch simulate`: one trajectory, its outcome and figures, optionally a 1 kHz trace.
+#pragma once
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "client/cli/model_loading.h"
+#include "worker/sim/simulator.h"
+
+namespace perch::cli {
+
+struct SimulateOptions {
+  std::string surface = "vertical";
+  double vn = 1.4;
+  double vt = 0.0;
+  double pitch = 0.0;
+  double pitch_rate = 0.0;
+  ModelSource model;
+  bool json = false;
+  std::string trace_file;
+};
+
+/// Adds the `simulate` subcommand; its callback stores the exit code in *exit_code.
+void AddSimulateCommand(CLI::App& app, int* exit_code);
+
+/// Runs the command: 0 on any physical outcome, 2 on bad input, 1 on internal errors.
+int RunSimulate(const SimulateOptions& options);
+
+/// JSON for one result (figures with NaN as null), shared with other commands.
+nlohmann::json ResultToJson(const sim::Result& result);
+
+}  // namespace perch::cli

@@ -1,0 +1,95 @@
+// Model effects: the extension point for named, optional physical effects.
+//
+// An effect is physics the paper's model leaves out (pad slip, latch bounce, nonlinear
+// foam, ...). Each is off by default, has its own parameters in perch.v1.Effects (with
+// units and ranges in the schema) and may
+//   - change compiled parameters once per trajectory      (Adjust),
+//   - add forces and moments in the right-hand side        (AddForces),
+//   - add event functions whose zero crossings end or change a trajectory (Events),
+//   - veto the latch                                        (AllowLatch),
+//   - declare that it adds energy, which disables the energy stop criterion.
+// Effects are stateless singletons; per-trajectory numbers live in ActiveEffect::params.
+// The simulator calls only the enabled ones, so a model with no effects pays nothing.
+//
+// Thread-safety: Effect objects are immutable and shared by all threads.
+#pragma once
+
+#include <array>
+#include <string_view>
+
+#include "perch/v1/effects.pb.h"
+#include "worker/model/state.h"
+
+namespace perch::model {
+
+struct CompiledModel;
+class Effect;
+
+/// One enabled effect with its parameter values (in the order the Effect defines).
+struct ActiveEffect {
+  const Effect* effect = nullptr;
+  std::array<double, 4> params{};
+};
+
+/// The enabled effects of a model; a fixed-size value (no heap).
+struct EffectSet {
+  static constexpr int kMax = 12;
+  std::array<ActiveEffect, kMax> items{};
+  int count = 0;
+  bool adds_energy = false;  // true if any enabled effect can add mechanical energy
+  int num_events = 0;        // total event functions
+};
+
+/// What an effect's event does when its function crosses zero.
+struct EffectEvent {
+  bool terminal = false;
+  // Outcome when terminal (values of perch.v1.Outcome).
+  int outcome = 0;
+};
+
+class Effect {
+ public:
+  static constexpr int kMaxEvents = 2;
+
+  virtual ~Effect() = default;
+  /// The name users write (equal to the message's (perch.v1.effect_name) option).
+  virtual std::string_view name() const = 0;
+  /// Reads this effect's message out of `effects`; returns false when it is disabled.
+  virtual bool Configure(const perch::v1::Effects& effects, ActiveEffect* active) const = 0;
+  /// Changes compiled parameters (called once in Compile()).
+  virtual void Adjust(const ActiveEffect&, CompiledModel*) const {}
+  /// Adds forces and moments to `forces` (called in every right-hand-side evaluation).
+  virtual void AddForces(const ActiveEffect&, const CompiledModel&, const Modes&, const State&,
+                         const Kinematics&, ForceBreakdown*) const {}
+  /// Number of event functions (at most kMaxEvents).
+  virtual int num_events() const { return 0; }
+  /// Writes num_events() event function values into g.
+  virtual void Events(const ActiveEffect&, const CompiledModel&, const Modes&, const State&,
+                      const Kinematics&, double* /*g*/) const {}
+  /// Called when event `index` crosses zero; writes a short reason into `message` (size
+  /// `cap`) when it ends the trajectory.
+  virtual EffectEvent OnEvent(int /*index*/, const ActiveEffect&, const CompiledModel&,
+                              const Modes&, const State&, const Kinematics&, char* /*message*/,
+                              int /*cap*/) const {
+    return {};
+  }
+  /// Called at the latch; returning false turns the latch into a no_latch failure.
+  virtual bool AllowLatch(const ActiveEffect&, const CompiledModel&, const State&,
+                          const Kinematics&, char* /*message*/, int /*cap*/) const {
+    return true;
+  }
+  /// True if the effect can add mechanical energy after the latch (e.g. rotor thrust).
+  virtual bool adds_energy() const { return false; }
+};
+
+/// All effects Perch knows, in a stable order.
+int NumRegisteredEffects();
+const Effect& RegisteredEffect(int i);
+/// Looks an effect up by its user-facing name; nullptr if unknown.
+const Effect* FindEffect(std::string_view name);
+
+/// Builds the set of enabled effects. Throws std::invalid_argument if more than
+/// EffectSet::kMax are enabled.
+EffectSet ConfigureEffects(const perch::v1::Effects& effects);
+
+}  // namespace perch::model

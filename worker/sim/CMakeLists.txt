@@ -1,0 +1,7 @@
+# Integration of the model with SUNDIALS (CVODE Adams/BDF, ARKODE ERK) and outcomes.
+add_library(perch_sim STATIC
+  outcome.cc
+  simulator.cc
+)
+target_include_directories(perch_sim PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(perch_sim PUBLIC perch_model ${PERCH_SUNDIALS_TARGETS})
