@@ -1,0 +1,21 @@
+# Tests mirror the source tree: tests/<dir>/<name>_test.cc tests <dir>/<name>.{h,cc}.
+function(perch_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    PERCH_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PERCH_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+perch_test(yaml_proto_test SOURCES common/config/yaml_proto_test.cc LIBS perch_cli_lib)
+perch_test(limit_surface_test SOURCES worker/model/limit_surface_test.cc LIBS perch_model)
+perch_test(forces_test SOURCES worker/model/forces_test.cc LIBS perch_model)
+perch_test(paper_claims_test SOURCES worker/model/paper_claims_test.cc LIBS perch_cli_lib)
+perch_test(simulator_test SOURCES worker/sim/simulator_test.cc LIBS perch_cli_lib)
+perch_test(convergence_test SOURCES worker/sim/convergence_test.cc LIBS perch_cli_lib)
+# Counts heap allocations by interposing malloc: its own executable.
+perch_test(no_allocation_test SOURCES worker/sim/no_allocation_test.cc LIBS perch_cli_lib)
+
+add_test(NAME simulate_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/simulate_cli_test.sh $<TARGET_FILE:perch>)

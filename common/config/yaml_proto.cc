@@ -1,6 +1,7 @@
 #include "common/config/yaml_proto.h"
 
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -327,6 +328,13 @@ class Merger {
   const MergeOptions& options_;
 };
 
+// Shortest text that reads back as the same double.
+std::string Shortest(double v) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, res.ptr);
+}
+
 void AppendYaml(const Message& msg, int indent, std::ostringstream& out) {
   const Descriptor* type = msg.GetDescriptor();
   const Reflection* refl = msg.GetReflection();
@@ -349,7 +357,7 @@ void AppendYaml(const Message& msg, int indent, std::ostringstream& out) {
             first = false;
           }
         } else if (f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE) {
-          out << pad << "  - " << refl->GetRepeatedDouble(msg, f, j) << "\n";
+          out << pad << "  - " << Shortest(refl->GetRepeatedDouble(msg, f, j)) << "\n";
         } else if (f->cpp_type() == FieldDescriptor::CPPTYPE_STRING) {
           out << pad << "  - \"" << refl->GetRepeatedString(msg, f, j) << "\"\n";
         } else if (f->cpp_type() == FieldDescriptor::CPPTYPE_INT32) {
@@ -367,7 +375,8 @@ void AppendYaml(const Message& msg, int indent, std::ostringstream& out) {
         AppendYaml(refl->GetMessage(msg, f), indent + 2, out);
         break;
       case FieldDescriptor::CPPTYPE_DOUBLE:
-        out << pad << f->name() << ": " << refl->GetDouble(msg, f) << "\n";
+        if (f->has_presence() && !refl->HasField(msg, f)) break;
+        out << pad << f->name() << ": " << Shortest(refl->GetDouble(msg, f)) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_FLOAT:
         out << pad << f->name() << ": " << refl->GetFloat(msg, f) << "\n";
@@ -425,6 +434,7 @@ Status ValidateRangesAt(const Message& msg, const std::string& prefix) {
         f->cpp_type() != FieldDescriptor::CPPTYPE_INT32) {
       continue;
     }
+    if (!f->is_repeated() && f->has_presence() && !refl->HasField(msg, f)) continue;
     const int n = f->is_repeated() ? refl->FieldSize(msg, f) : 1;
     for (int j = 0; j < n; ++j) {
       double v = 0;
@@ -567,7 +577,6 @@ void SetDouble(Message* msg, const FieldPath& path, double value) {
 
 std::string ToYaml(const Message& msg) {
   std::ostringstream out;
-  out.precision(10);
   AppendYaml(msg, 0, out);
   return out.str();
 }

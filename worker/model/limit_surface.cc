@@ -196,7 +196,12 @@ std::variant<SuperellipseLimitSurface, PolygonLimitSurface> Build(
     const perch::v1::LimitSurface& spec) {
   switch (spec.shape()) {
     case perch::v1::LimitSurface::SUPERELLIPSE:
-      return SuperellipseLimitSurface(spec.shear_max(), spec.normal_max(), spec.exponent());
+      if (!spec.has_shear_max() || !spec.has_normal_max()) {
+        throw std::invalid_argument(
+            "gripper.limit_surface: a superellipse needs shear_max and normal_max");
+      }
+      return SuperellipseLimitSurface(spec.shear_max(), spec.normal_max(),
+                                      spec.has_exponent() ? spec.exponent() : 2.0);
     case perch::v1::LimitSurface::POLYGON:
       return PolygonLimitSurface(spec.points());
     default:

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <string>
 
+#include "perch/v1/options.pb.h"
+
 namespace perch::model {
 namespace {
 
@@ -49,6 +51,24 @@ void Microspine(perch::v1::Gripper* g) {
   }
 }
 
+// Every effect starts disabled with its parameters at the schema's typical values, so
+// `--set effects.pad_slip.enabled=true` alone switches on a physically sensible effect.
+void SetEffectsToTypical(perch::v1::Effects* effects) {
+  const auto* refl = effects->GetReflection();
+  const auto* type = effects->GetDescriptor();
+  for (int i = 0; i < type->field_count(); ++i) {
+    google::protobuf::Message* fx = refl->MutableMessage(effects, type->field(i));
+    const auto* fx_type = fx->GetDescriptor();
+    for (int j = 0; j < fx_type->field_count(); ++j) {
+      const auto* f = fx_type->field(j);
+      if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE &&
+          f->options().HasExtension(perch::v1::typical)) {
+        fx->GetReflection()->SetDouble(fx, f, f->options().GetExtension(perch::v1::typical));
+      }
+    }
+  }
+}
+
 }  // namespace
 
 Status ApplyGripperPreset(std::string_view preset, perch::v1::Gripper* gripper) {
@@ -91,7 +111,7 @@ perch::v1::Model PaperModel() {
   rebound->set_damping(0.0);      // the paper's spring is undamped
 
   m.set_gravity(9.81);
-  m.mutable_effects();
+  SetEffectsToTypical(m.mutable_effects());
 
   auto* solver = m.mutable_solver();  // worker/sim/INTEGRATION.md
   solver->set_method(perch::v1::Solver::ERK_DP);

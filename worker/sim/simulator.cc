@@ -143,6 +143,29 @@ int Rhs(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
 // forces of 1-100 N.
 constexpr double kCloseForce = 1e-3;  // N
 
+// Jacobian for BDF by forward differences into the dense matrix, using the work vectors
+// CVODE passes in. (CVODE's own difference-quotient Jacobian clones a vector on every
+// call, which would break the no-allocation guarantee of a trajectory.)
+int DenseJacobian(sunrealtype t, N_Vector z, N_Vector fz, SUNMatrix jac, void* user,
+                  N_Vector tmp1, N_Vector tmp2, N_Vector /*tmp3*/) {
+  const double* zp = N_VGetArrayPointer(z);
+  const double* fp = N_VGetArrayPointer(fz);
+  double* shifted = N_VGetArrayPointer(tmp1);
+  const double* fshift = N_VGetArrayPointer(tmp2);
+  constexpr double kSqrtEps = 1.4901161193847656e-08;
+  constexpr double kScale[kNumState] = {1e-2, 1e-2, 1e-1, 1.0, 1.0, 10.0, 1e-2};
+  for (int i = 0; i < kNumState; ++i) shifted[i] = zp[i];
+  for (int j = 0; j < kNumState; ++j) {
+    const double h = kSqrtEps * std::max(std::fabs(zp[j]), kScale[j]);
+    shifted[j] = zp[j] + h;
+    if (Rhs(t, tmp1, tmp2, user) != 0) return 1;
+    sunrealtype* col = SUNDenseMatrix_Column(jac, j);
+    for (int i = 0; i < kNumState; ++i) col[i] = (fshift[i] - fp[i]) / h;
+    shifted[j] = zp[j];
+  }
+  return 0;
+}
+
 // Contact event function. In contact: the normal force (the contact opens when it falls
 // through zero). Out of contact: min(K d, force - kCloseForce), positive exactly when the
 // element is compressed *and* would push; continuous across d = 0, so root location
@@ -356,6 +379,7 @@ Backend Simulator::Impl::Prepare(const CompiledModel& m) {
         dense_solver = SUNLinSol_Dense(z, dense, ctx);
         if (!dense || !dense_solver) throw std::runtime_error("dense linear solver failed");
         Check(CVodeSetLinearSolver(cvode_bdf, dense_solver, dense), "CVodeSetLinearSolver");
+        Check(CVodeSetJacFn(cvode_bdf, DenseJacobian), "CVodeSetJacFn");
       }
       be.mem = cvode_bdf;
       roots_initialised = &roots_bdf;
