@@ -57,7 +57,8 @@ double MarginDifference(const GridRun& a, const GridRun& b) {
     if (a.outcomes[i] == Outcome::kSuccess && b.outcomes[i] == Outcome::kSuccess) {
       if (std::fabs(a.margins[i] - b.margins[i]) > d && std::getenv("PERCH_WORST")) {
         std::fprintf(stderr, "cell %zu (vn %.3f vt %.3f): %.5f vs %.5f\n", i,
-                     0.2 + 3.3 * (i % 40) / 39.0, 1.2 * (i / 40) / 24.0, a.margins[i], b.margins[i]);
+                     0.2 + 3.3 * (i % 40) / 39.0, 1.2 * (i / 40) / 24.0, a.margins[i],
+                     b.margins[i]);
       }
       d = std::max(d, std::fabs(a.margins[i] - b.margins[i]));
     }
@@ -71,8 +72,7 @@ int Differences(const GridRun& a, const GridRun& b) {
   return d;
 }
 
-perch::v1::Model WithTolerance(perch::v1::Model m, perch::v1::Solver::Method method,
-                               double rtol) {
+perch::v1::Model WithTolerance(perch::v1::Model m, perch::v1::Solver::Method method, double rtol) {
   auto* s = m.mutable_solver();
   s->set_method(method);
   const double scale = rtol / 1e-6;  // absolute tolerances follow the default ratios
@@ -90,9 +90,12 @@ int main(int argc, char** argv) {
   perch::cli::ModelSource src;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--surface") surface = std::atof(argv[i + 1]);
-    else if (a == "--pitch") pitch = std::atof(argv[i + 1]);
-    else if (a == "--set") src.sets.push_back(argv[i + 1]);
+    if (a == "--surface")
+      surface = std::atof(argv[i + 1]);
+    else if (a == "--pitch")
+      pitch = std::atof(argv[i + 1]);
+    else if (a == "--set")
+      src.sets.push_back(argv[i + 1]);
   }
   auto base = perch::cli::LoadModel(src);
   if (!base.ok()) return 2;
@@ -103,15 +106,16 @@ int main(int argc, char** argv) {
   std::printf("%-7s %-7s %10s %12s %12s %9s %8s %8s\n", "method", "rtol", "vs rtol/10",
               "vs reference", "margin diff", "mean us", "steps", "rhs");
   const std::pair<perch::v1::Solver::Method, const char*> methods[] = {
-      {perch::v1::Solver::ADAMS, "adams"}, {perch::v1::Solver::BDF, "bdf"},
+      {perch::v1::Solver::ADAMS, "adams"},
+      {perch::v1::Solver::BDF, "bdf"},
       {perch::v1::Solver::ERK_DP, "erk_dp"}};
   for (const auto& [method, name] : methods) {
     for (double rtol : {1e-4, 1e-5, 1e-6, 1e-7}) {
       const GridRun a = RunGrid(WithTolerance(*base, method, rtol), surface, pitch);
       const GridRun b = RunGrid(WithTolerance(*base, method, rtol / 10), surface, pitch);
-      std::printf("%-7s %-7.0e %10d %12d %12.1e %9.1f %8.1f %8.1f\n", name, rtol,
-                  Differences(a, b), Differences(a, reference), MarginDifference(a, reference),
-                  a.mean_us, a.steps, a.rhs);
+      std::printf("%-7s %-7.0e %10d %12d %12.1e %9.1f %8.1f %8.1f\n", name, rtol, Differences(a, b),
+                  Differences(a, reference), MarginDifference(a, reference), a.mean_us, a.steps,
+                  a.rhs);
     }
   }
   // Energy stop versus the full horizon at the default settings.

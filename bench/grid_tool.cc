@@ -25,12 +25,18 @@ Axis ParseAxis(const char* s) {
 }
 char Letter(perch::sim::Outcome o) {
   switch (o) {
-    case perch::sim::Outcome::kSuccess: return 'S';
-    case perch::sim::Outcome::kNoLatch: return '.';
-    case perch::sim::Outcome::kJam: return 'J';
-    case perch::sim::Outcome::kPadFailure: return 'P';
-    case perch::sim::Outcome::kSlip: return 'L';
-    default: return 'E';
+    case perch::sim::Outcome::kSuccess:
+      return 'S';
+    case perch::sim::Outcome::kNoLatch:
+      return '.';
+    case perch::sim::Outcome::kJam:
+      return 'J';
+    case perch::sim::Outcome::kPadFailure:
+      return 'P';
+    case perch::sim::Outcome::kSlip:
+      return 'L';
+    default:
+      return 'E';
   }
 }
 }  // namespace
@@ -42,17 +48,30 @@ int main(int argc, char** argv) {
   bool quiet = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--set" && i + 1 < argc) src.sets.push_back(argv[++i]);
-    else if (a == "--surface" && i + 1 < argc) surface = std::atof(argv[++i]);
-    else if (a == "--pitch" && i + 1 < argc) pitch = std::atof(argv[++i]);
-    else if (a == "--vn" && i + 1 < argc) vn = ParseAxis(argv[++i]);
-    else if (a == "--vt" && i + 1 < argc) vt = ParseAxis(argv[++i]);
-    else if (a == "--gripper" && i + 1 < argc) src.gripper = argv[++i];
-    else if (a == "--quiet") quiet = true;
-    else { std::fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
+    if (a == "--set" && i + 1 < argc)
+      src.sets.push_back(argv[++i]);
+    else if (a == "--surface" && i + 1 < argc)
+      surface = std::atof(argv[++i]);
+    else if (a == "--pitch" && i + 1 < argc)
+      pitch = std::atof(argv[++i]);
+    else if (a == "--vn" && i + 1 < argc)
+      vn = ParseAxis(argv[++i]);
+    else if (a == "--vt" && i + 1 < argc)
+      vt = ParseAxis(argv[++i]);
+    else if (a == "--gripper" && i + 1 < argc)
+      src.gripper = argv[++i];
+    else if (a == "--quiet")
+      quiet = true;
+    else {
+      std::fprintf(stderr, "unknown argument %s\n", argv[i]);
+      return 2;
+    }
   }
   auto model = perch::cli::LoadModel(src);
-  if (!model.ok()) { std::fprintf(stderr, "%s\n", model.status().message().c_str()); return 2; }
+  if (!model.ok()) {
+    std::fprintf(stderr, "%s\n", model.status().message().c_str());
+    return 2;
+  }
   const perch::model::CompiledModel m = perch::model::Compile(*model);
   perch::sim::Simulator sim;
   int success = 0;
@@ -65,7 +84,8 @@ int main(int argc, char** argv) {
     for (int i = 0; i < vn.n; ++i) {
       const auto a = std::chrono::steady_clock::now();
       const auto r = sim.Run(m, {surface, vn.at(i), vt.at(j), pitch, 0});
-      const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - a).count();
+      const double us =
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - a).count();
       times.push_back(us);
       max_us = std::max(max_us, us);
       row += Letter(r.outcome);
@@ -75,10 +95,13 @@ int main(int argc, char** argv) {
     }
     if (!quiet) std::printf("vt=%5.2f %s\n", vt.at(j), row.c_str());
   }
-  const double total = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  const double total =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   std::sort(times.begin(), times.end());
   const int n = vn.n * vt.n;
-  std::printf("success cells %d / %d; mean %.1f us, median %.1f us, max %.0f us; %.0f steps, %.0f rhs per trajectory\n",
-              success, n, total / n, times[n / 2], max_us, double(steps) / n, double(rhs) / n);
+  std::printf(
+      "success cells %d / %d; mean %.1f us, median %.1f us, max %.0f us; %.0f steps, %.0f rhs per "
+      "trajectory\n",
+      success, n, total / n, times[n / 2], max_us, double(steps) / n, double(rhs) / n);
   return 0;
 }

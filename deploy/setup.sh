@@ -86,9 +86,9 @@ cmake -S "$src_dir" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release \
   -DBUILD_ARKODE=ON -DBUILD_CVODE=ON -DBUILD_CVODES=OFF -DBUILD_IDA=OFF -DBUILD_IDAS=OFF \
   -DBUILD_KINSOL=OFF -DEXAMPLES_ENABLE_C=OFF -DEXAMPLES_ENABLE_CXX=OFF \
   -DEXAMPLES_INSTALL=OFF -DENABLE_MPI=OFF -DENABLE_OPENMP=OFF -DBUILD_FORTRAN_MODULE_INTERFACE=OFF \
-  >"$PERCH_DEPS/sundials-configure.log"
-cmake --build "$build_dir" -j"$(nproc)" >"$PERCH_DEPS/sundials-build.log"
-cmake --install "$build_dir" >/dev/null
+  >"$PERCH_DEPS/sundials-configure.log" 2>&1
+cmake --build "$build_dir" -j"$(nproc)" >"$PERCH_DEPS/sundials-build.log" 2>&1
+cmake --install "$build_dir" >/dev/null 2>&1
 touch "$SUNDIALS_PREFIX/.perch-built"
 rm -rf "$build_dir"
 log "optimised SUNDIALS installed in $SUNDIALS_PREFIX"

@@ -1,8 +1,7 @@
 // perch: the command line of the Perch landing-envelope tool.
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
-
-#include <CLI/CLI.hpp>
 
 #include "build_info.h"
 #include "client/cli/simulate_command.h"
@@ -10,9 +9,9 @@
 int main(int argc, char** argv) {
   CLI::App app{"perch: landing envelopes for perching MAVs (planar opposed-grip model)"};
   app.require_subcommand(1);
-  app.set_version_flag("--version",
-                       std::string("perch ") + perch::kPerchVersion + " (" + perch::kGitCommit +
-                           ", " + perch::kBuildType + ")\n" + perch::kSundialsBuild);
+  app.set_version_flag("--version", std::string("perch ") + perch::kPerchVersion + " (" +
+                                        perch::kGitCommit + ", " + perch::kBuildType + ")\n" +
+                                        perch::kSundialsBuild);
   int exit_code = 0;
   perch::cli::AddSimulateCommand(app, &exit_code);
   try {

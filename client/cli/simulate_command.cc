@@ -30,8 +30,8 @@ void PrintText(const sim::Result& r, const sim::Scenario& sc) {
   std::printf("restitution (wall):      %8.3f\n", f.wall_restitution);
   std::printf("peak rebound force:      %8.3f N\n", f.peak_rebound_force);
   std::printf("limit-surface margin:    %8.3f\n", f.limit_margin);
-  std::printf("simulated:               %8.2f ms, %ld steps, %ld rhs evaluations\n",
-              ms(f.end_time), f.steps, f.rhs_evals);
+  std::printf("simulated:               %8.2f ms, %ld steps, %ld rhs evaluations\n", ms(f.end_time),
+              f.steps, f.rhs_evals);
 }
 
 }  // namespace

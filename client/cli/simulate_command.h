@@ -1,10 +1,9 @@
 // `perch simulate`: one trajectory, its outcome and figures, optionally a 1 kHz trace.
 #pragma once
 
-#include <string>
-
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "client/cli/model_loading.h"
 #include "worker/sim/simulator.h"

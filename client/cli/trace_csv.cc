@@ -7,9 +7,12 @@ namespace perch::cli {
 namespace {
 const char* PhaseName(model::Phase p) {
   switch (p) {
-    case model::Phase::kApproach: return "approach";
-    case model::Phase::kEngaging: return "engaging";
-    case model::Phase::kLatched: return "latched";
+    case model::Phase::kApproach:
+      return "approach";
+    case model::Phase::kEngaging:
+      return "engaging";
+    case model::Phase::kLatched:
+      return "latched";
   }
   return "?";
 }
@@ -42,9 +45,9 @@ void TraceCsvWriter::Add(const sim::TraceSample& s) {
                "%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n",
                s.t, s.state.x, s.state.y, s.state.theta, s.state.vx, s.state.vy, s.state.omega,
                PhaseName(s.phase), f.collapse.y(), f.foam[0].x(), f.foam[0].y(), f.foam[1].x(),
-               f.foam[1].y(), f.wall.x(), f.wall.y(), f.rebound.x(), f.rebound.y(),
-               f.gravity.x(), f.gravity.y(), f.pad_load.shear, f.pad_load.normal,
-               s.load_fraction, s.sensor_normal, s.sensor_shear);
+               f.foam[1].y(), f.wall.x(), f.wall.y(), f.rebound.x(), f.rebound.y(), f.gravity.x(),
+               f.gravity.y(), f.pad_load.shear, f.pad_load.normal, s.load_fraction, s.sensor_normal,
+               s.sensor_shear);
 }
 
 Status TraceCsvWriter::Close() {

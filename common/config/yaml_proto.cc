@@ -1,5 +1,8 @@
 #include "common/config/yaml_proto.h"
 
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/reflection.h>
+
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -7,9 +10,6 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
-
-#include <google/protobuf/descriptor.h>
-#include <google/protobuf/reflection.h>
 
 #include "perch/v1/options.pb.h"
 
@@ -141,7 +141,8 @@ const EnumValueDescriptor* FindEnumValue(const FieldDescriptor* field, std::stri
   // Accept names without the enum's common prefix, e.g. "adams" for ADAMS.
   for (int i = 0; i < e->value_count(); ++i) {
     const std::string& name = e->value(i)->name();
-    if (name.size() > text.size() && name.compare(name.size() - text.size(), text.size(), text) == 0 &&
+    if (name.size() > text.size() &&
+        name.compare(name.size() - text.size(), text.size(), text) == 0 &&
         name[name.size() - text.size() - 1] == '_') {
       return e->value(i);
     }
@@ -250,7 +251,8 @@ class Merger {
         if (!ParseFiniteDouble(text, &v)) {
           return Status::InvalidArgument(where + ": " + path + " = '" + text +
                                          "' is not a finite number; write a decimal such as 0.25 "
-                                         "or 1e-3 (" + FormatRange(RangeOf(field)) + ")");
+                                         "or 1e-3 (" +
+                                         FormatRange(RangeOf(field)) + ")");
         }
         PERCH_RETURN_IF_ERROR(CheckRange(field, v, where, path));
         if (field->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE) {
@@ -487,8 +489,9 @@ Status MergeYamlFile(const std::string& path, Message* msg, const MergeOptions& 
 Status ApplyOverride(std::string_view assignment, Message* msg, const MergeOptions& options) {
   const size_t eq = assignment.find('=');
   if (eq == std::string_view::npos || eq == 0) {
-    return Status::InvalidArgument("--set '" + std::string(assignment) +
-                                   "': expected key.path=value, e.g. --set foam.normal_damping=4.2");
+    return Status::InvalidArgument(
+        "--set '" + std::string(assignment) +
+        "': expected key.path=value, e.g. --set foam.normal_damping=4.2");
   }
   const std::string key(assignment.substr(0, eq));
   const std::string value_text(assignment.substr(eq + 1));
@@ -547,12 +550,11 @@ StatusOr<FieldPath> ResolveDoublePath(const Descriptor* type, std::string_view d
       }
       current = f->message_type();
     } else if (f->cpp_type() != FieldDescriptor::CPPTYPE_DOUBLE || f->is_repeated()) {
-      return Status::InvalidArgument("parameter '" + std::string(dotted) +
-                                     "' is not a single number" +
-                                     (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE
-                                          ? " (it is a group with keys: " +
-                                                ValidKeys(f->message_type()) + ")"
-                                          : ""));
+      return Status::InvalidArgument(
+          "parameter '" + std::string(dotted) + "' is not a single number" +
+          (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE
+               ? " (it is a group with keys: " + ValidKeys(f->message_type()) + ")"
+               : ""));
     }
   }
   path.dotted = so_far;

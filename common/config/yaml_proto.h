@@ -11,13 +11,13 @@
 // Thread-safety: all functions are reentrant; they only touch the message passed in.
 #pragma once
 
+#include <google/protobuf/message.h>
+#include <yaml-cpp/yaml.h>
+
 #include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <google/protobuf/message.h>
-#include <yaml-cpp/yaml.h>
 
 #include "common/util/status.h"
 

@@ -11,12 +11,22 @@ namespace perch {
 
 class Status {
  public:
-  enum class Code { kOk = 0, kInvalidArgument, kNotFound, kIoError, kCorruption, kUnavailable,
-                    kFailedPrecondition, kInternal };
+  enum class Code {
+    kOk = 0,
+    kInvalidArgument,
+    kNotFound,
+    kIoError,
+    kCorruption,
+    kUnavailable,
+    kFailedPrecondition,
+    kInternal
+  };
 
   Status() = default;
   static Status Ok() { return Status(); }
-  static Status InvalidArgument(std::string msg) { return {Code::kInvalidArgument, std::move(msg)}; }
+  static Status InvalidArgument(std::string msg) {
+    return {Code::kInvalidArgument, std::move(msg)};
+  }
   static Status NotFound(std::string msg) { return {Code::kNotFound, std::move(msg)}; }
   static Status IoError(std::string msg) { return {Code::kIoError, std::move(msg)}; }
   static Status Corruption(std::string msg) { return {Code::kCorruption, std::move(msg)}; }
@@ -52,7 +62,7 @@ inline std::string Status::ToString() const {
 template <typename T>
 class StatusOr {
  public:
-  StatusOr(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+  StatusOr(T value) : value_(std::move(value)) {}          // NOLINT: implicit by design
   StatusOr(Status status) : status_(std::move(status)) {}  // NOLINT
   bool ok() const { return status_.ok(); }
   const Status& status() const { return status_; }
@@ -69,10 +79,10 @@ class StatusOr {
   T value_{};
 };
 
-#define PERCH_RETURN_IF_ERROR(expr)          \
-  do {                                       \
-    ::perch::Status _perch_st = (expr);      \
-    if (!_perch_st.ok()) return _perch_st;   \
+#define PERCH_RETURN_IF_ERROR(expr)        \
+  do {                                     \
+    ::perch::Status _perch_st = (expr);    \
+    if (!_perch_st.ok()) return _perch_st; \
   } while (0)
 
 }  // namespace perch

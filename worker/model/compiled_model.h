@@ -16,12 +16,12 @@ namespace perch::model {
 
 struct CompiledModel {
   // Body (frame B: origin at the centre of mass, b_y away from the gear, b_x along arms).
-  double mass = 0;             // kg
-  double inertia = 0;          // kg m^2, about the centre of mass
-  double arm_length = 0;       // m, L
-  double foam_mount_depth = 0; // m, h
-  double mechanism_depth = 0;  // m, h_m
-  double gravity = 0;          // m/s^2
+  double mass = 0;              // kg
+  double inertia = 0;           // kg m^2, about the centre of mass
+  double arm_length = 0;        // m, L
+  double foam_mount_depth = 0;  // m, h
+  double mechanism_depth = 0;   // m, h_m
+  double gravity = 0;           // m/s^2
 
   // Truss (engagement).
   double collapse_stiffness = 0;  // N/m, k_c

@@ -37,8 +37,7 @@ class PadSlip final : public Effect {
                : 1.0;
   }
   EffectEvent OnEvent(int, const ActiveEffect& a, const CompiledModel&, const Modes& modes,
-                      const State&, const Kinematics& kin, char* message,
-                      int cap) const override {
+                      const State&, const Kinematics& kin, char* message, int cap) const override {
     if (modes.phase != Phase::kEngaging) return {};
     std::snprintf(message, static_cast<size_t>(cap),
                   "pads slipped: the truss tip travelled %.1f mm along the surface before the "

@@ -41,8 +41,8 @@ void ComputeKinematics(const CompiledModel& m, const State& st, Kinematics* k) {
   }
 }
 
-void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& modes,
-                   const State& st, const Kinematics& k, ForceBreakdown* f) {
+void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& modes, const State& st,
+                   const Kinematics& k, ForceBreakdown* f) {
   f->gravity = m.mass * gravity;
   f->total = f->gravity;
   f->torque = 0;
@@ -114,7 +114,8 @@ double LatchedEnergy(const CompiledModel& m, const Vec2& gravity, const Modes& m
   // implies ddot < 0), so this term only falls and the total stays non-increasing.
   if (m.foam_enabled) {
     for (int i = 0; i < 2; ++i) {
-      if (k.foam_delta[i] > 0) springs += 0.5 * m.foam_stiffness * k.foam_delta[i] * k.foam_delta[i];
+      if (k.foam_delta[i] > 0)
+        springs += 0.5 * m.foam_stiffness * k.foam_delta[i] * k.foam_delta[i];
     }
   }
   if (k.wall_delta > 0) springs += 0.5 * m.wall_stiffness * k.wall_delta * k.wall_delta;

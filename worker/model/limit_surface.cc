@@ -43,9 +43,9 @@ double LimitSurface::DistanceLowerBound(PadLoad from) const {
 SuperellipseLimitSurface::SuperellipseLimitSurface(double shear_max, double normal_max,
                                                    double exponent) {
   if (!(shear_max > 0) || !(normal_max > 0)) {
-    throw std::invalid_argument(
-        "limit_surface: shear_max and normal_max must be positive (got " +
-        std::to_string(shear_max) + ", " + std::to_string(normal_max) + ")");
+    throw std::invalid_argument("limit_surface: shear_max and normal_max must be positive (got " +
+                                std::to_string(shear_max) + ", " + std::to_string(normal_max) +
+                                ")");
   }
   if (!(exponent >= 1)) {
     throw std::invalid_argument("limit_surface.exponent must be >= 1 (a convex surface), got " +
@@ -143,8 +143,7 @@ PolygonLimitSurface::PolygonLimitSurface(
   convex_ = true;
   for (int i = 0; i + 2 < n_; ++i) {
     const double e1x = v_[i + 1].shear - v_[i].shear, e1y = v_[i + 1].normal - v_[i].normal;
-    const double e2x = v_[i + 2].shear - v_[i + 1].shear,
-                 e2y = v_[i + 2].normal - v_[i + 1].normal;
+    const double e2x = v_[i + 2].shear - v_[i + 1].shear, e2y = v_[i + 2].normal - v_[i + 1].normal;
     if (e1x * e2y - e1y * e2x < -1e-12) convex_ = false;
   }
   boundary_size_ = n_;
@@ -155,7 +154,8 @@ PolygonLimitSurface::PolygonLimitSurface(
 int PolygonLimitSurface::EdgeFor(double angle) const {
   // Edge i spans [angle_[i], angle_[i+1]].
   const int i = static_cast<int>(std::upper_bound(angle_.begin(), angle_.begin() + n_, angle) -
-                                 angle_.begin()) - 1;
+                                 angle_.begin()) -
+                1;
   return std::clamp(i, 0, n_ - 2);
 }
 
@@ -205,8 +205,7 @@ std::variant<SuperellipseLimitSurface, PolygonLimitSurface> Build(
     case perch::v1::LimitSurface::POLYGON:
       return PolygonLimitSurface(spec.points());
     default:
-      throw std::invalid_argument(
-          "gripper.limit_surface.shape must be superellipse or polygon");
+      throw std::invalid_argument("gripper.limit_surface.shape must be superellipse or polygon");
   }
 }
 }  // namespace

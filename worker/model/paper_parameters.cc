@@ -10,7 +10,7 @@ namespace {
 
 // Section II-B: the engagement absorbs about 0.017 J; with Table I's k_c = 300 N/m a spring
 // that is switched off at the latch absorbs 1/2 k_c s^2, so the stroke is s = sqrt(2 E / k_c).
-constexpr double kEngagementEnergy = 0.017;  // J
+constexpr double kEngagementEnergy = 0.017;   // J
 constexpr double kCollapseStiffness = 300.0;  // N/m, Table I
 
 void DryAdhesive(perch::v1::Gripper* g) {
@@ -103,7 +103,7 @@ perch::v1::Model PaperModel() {
 
   auto* wall = m.mutable_wall();  // Table I
   wall->set_stiffness(1.0e4);
-  wall->set_normal_damping(27.0);       // Table I says 18: see ASSUMPTIONS.md, "wall damping"
+  wall->set_normal_damping(27.0);      // Table I says 18: see ASSUMPTIONS.md, "wall damping"
   wall->set_tangential_damping(27.0);  // not given separately: b_wx = b_wy
 
   auto* rebound = m.mutable_rebound();

@@ -7,9 +7,8 @@
 //     (counter-clockwise, so theta > 0 lifts the +b_x arm off the surface).
 #pragma once
 
-#include <cstdint>
-
 #include <Eigen/Core>
+#include <cstdint>
 
 #include "worker/model/limit_surface.h"
 
@@ -19,8 +18,8 @@ using Vec2 = Eigen::Vector2d;
 
 /// Continuous state: position and velocity of the centre of mass in N, pitch and rate.
 struct State {
-  double x = 0, y = 0, theta = 0;      // m, m, rad
-  double vx = 0, vy = 0, omega = 0;    // m/s, m/s, rad/s
+  double x = 0, y = 0, theta = 0;    // m, m, rad
+  double vx = 0, vy = 0, omega = 0;  // m/s, m/s, rad/s
 };
 
 enum class Phase : uint8_t {
@@ -41,11 +40,11 @@ struct Modes {
 
 /// Geometry and velocities of the contact points, derived from a State.
 struct Kinematics {
-  double c = 1, s = 0;       // cos, sin of theta
-  Vec2 r_mech{0, 0};         // cm -> collapsed-mechanism bottom M, in N
-  Vec2 p_mech{0, 0};         // position of M
-  Vec2 v_mech{0, 0};         // velocity of M
-  Vec2 r_foam[2];            // cm -> foam mount point
+  double c = 1, s = 0;  // cos, sin of theta
+  Vec2 r_mech{0, 0};    // cm -> collapsed-mechanism bottom M, in N
+  Vec2 p_mech{0, 0};    // position of M
+  Vec2 v_mech{0, 0};    // velocity of M
+  Vec2 r_foam[2];       // cm -> foam mount point
   Vec2 p_foam[2];
   Vec2 v_foam[2];
   double foam_delta[2] = {0, 0};       // m: compression L_nf - y_foam (contact when > 0)
@@ -57,15 +56,15 @@ struct Kinematics {
 /// Every force on the vehicle (N frame, newtons) and its moment about the centre of mass.
 struct ForceBreakdown {
   Vec2 gravity{0, 0};
-  Vec2 collapse{0, 0};   // F_C
-  Vec2 foam[2];          // F_F1, F_F2 (x: tangential damping, y: normal)
-  Vec2 wall{0, 0};       // F_W
-  Vec2 rebound{0, 0};    // F_RS
-  Vec2 effect{0, 0};     // sum of effect forces at the centre of mass
+  Vec2 collapse{0, 0};  // F_C
+  Vec2 foam[2];         // F_F1, F_F2 (x: tangential damping, y: normal)
+  Vec2 wall{0, 0};      // F_W
+  Vec2 rebound{0, 0};   // F_RS
+  Vec2 effect{0, 0};    // sum of effect forces at the centre of mass
   double effect_torque = 0;
   Vec2 total{0, 0};
-  double torque = 0;     // N m about the centre of mass, +z
-  PadLoad pad_load;      // load the rebound spring puts on the pads (S, N)
+  double torque = 0;  // N m about the centre of mass, +z
+  PadLoad pad_load;   // load the rebound spring puts on the pads (S, N)
 };
 
 }  // namespace perch::model

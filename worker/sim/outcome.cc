@@ -4,12 +4,18 @@ namespace perch::sim {
 
 std::string_view OutcomeName(Outcome outcome) {
   switch (outcome) {
-    case Outcome::kSuccess: return "success";
-    case Outcome::kNoLatch: return "no_latch";
-    case Outcome::kJam: return "jam";
-    case Outcome::kPadFailure: return "pad_failure";
-    case Outcome::kSlip: return "slip";
-    case Outcome::kSolverError: return "solver_error";
+    case Outcome::kSuccess:
+      return "success";
+    case Outcome::kNoLatch:
+      return "no_latch";
+    case Outcome::kJam:
+      return "jam";
+    case Outcome::kPadFailure:
+      return "pad_failure";
+    case Outcome::kSlip:
+      return "slip";
+    case Outcome::kSolverError:
+      return "solver_error";
   }
   return "unknown";
 }

@@ -1,13 +1,5 @@
 #include "worker/sim/simulator.h"
 
-#include <algorithm>
-#include <array>
-#include <cmath>
-#include <cstdio>
-#include <cstring>
-#include <stdexcept>
-#include <string>
-
 #include <arkode/arkode_erkstep.h>
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
@@ -15,6 +7,14 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+#include <string>
 
 #include "build_info.h"
 #include "worker/model/forces.h"
@@ -146,8 +146,8 @@ constexpr double kCloseForce = 1e-3;  // N
 // Jacobian for BDF by forward differences into the dense matrix, using the work vectors
 // CVODE passes in. (CVODE's own difference-quotient Jacobian clones a vector on every
 // call, which would break the no-allocation guarantee of a trajectory.)
-int DenseJacobian(sunrealtype t, N_Vector z, N_Vector fz, SUNMatrix jac, void* user,
-                  N_Vector tmp1, N_Vector tmp2, N_Vector /*tmp3*/) {
+int DenseJacobian(sunrealtype t, N_Vector z, N_Vector fz, SUNMatrix jac, void* user, N_Vector tmp1,
+                  N_Vector tmp2, N_Vector /*tmp3*/) {
   const double* zp = N_VGetArrayPointer(z);
   const double* fp = N_VGetArrayPointer(fz);
   double* shifted = N_VGetArrayPointer(tmp1);
@@ -204,8 +204,8 @@ int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
     sample.foam_compression = std::max(sample.foam_compression, kin.foam_delta[i]);
   }
   if (md.phase == Phase::kLatched) {
-    g[kWall] = ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta,
-                            model::WallNormalForce(m, kin));
+    g[kWall] =
+        ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta, model::WallNormalForce(m, kin));
     ForceBreakdown f;
     model::ComputeForces(m, run->gravity, md, st, kin, &f);
     const double fraction = m.limit().LoadFraction(f.pad_load);
@@ -221,9 +221,8 @@ int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
     // compression, where the fraction is flat) peaks do not matter and the function would
     // sit on zero.
     g[kLoadPeak] = fraction > 0.05
-                       ? m.limit().FractionRate(f.pad_load,
-                                                {m.rebound_stiffness * kin.v_mech.x(),
-                                                 m.rebound_stiffness * kin.v_mech.y()})
+                       ? m.limit().FractionRate(f.pad_load, {m.rebound_stiffness * kin.v_mech.x(),
+                                                             m.rebound_stiffness * kin.v_mech.y()})
                        : 1.0;
   } else {
     g[kWall] = 1.0;
@@ -281,8 +280,8 @@ struct Backend {
   }
   int Advance(double tout, N_Vector z, double* t) const {
     sunrealtype tr = 0;
-    const int flag = erk() ? ERKStepEvolve(mem, tout, z, &tr, ARK_NORMAL)
-                           : CVode(mem, tout, z, &tr, CV_NORMAL);
+    const int flag =
+        erk() ? ERKStepEvolve(mem, tout, z, &tr, ARK_NORMAL) : CVode(mem, tout, z, &tr, CV_NORMAL);
     *t = tr;
     return flag;
   }
@@ -365,9 +364,8 @@ Backend Simulator::Impl::Prepare(const CompiledModel& m) {
   at[6] = 1e-3 * solver.atol_position();  // J: the absorbed energy is ~1e-2 J
   const int nroots = kBaseRoots + m.effects.num_events;
   Backend be;
-  be.method = solver.method() == perch::v1::Solver::METHOD_UNSPECIFIED
-                  ? perch::v1::Solver::ADAMS
-                  : solver.method();
+  be.method = solver.method() == perch::v1::Solver::METHOD_UNSPECIFIED ? perch::v1::Solver::ADAMS
+                                                                       : solver.method();
   int* roots_initialised = nullptr;
   switch (be.method) {
     case perch::v1::Solver::BDF:

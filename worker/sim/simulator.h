@@ -35,11 +35,11 @@ namespace perch::sim {
 
 /// Touchdown conditions (plain numbers; see perch.v1.Scenario for meanings and units).
 struct Scenario {
-  double surface_angle_deg = 90;  // 0 floor, 90 vertical wall, 180 ceiling
-  double normal_velocity = 1.4;   // m/s towards the surface, > 0
-  double tangential_velocity = 0; // m/s along the surface, + up-slope
-  double pitch_deg = 0;           // body misalignment to the surface
-  double pitch_rate_deg = 0;      // deg/s
+  double surface_angle_deg = 90;   // 0 floor, 90 vertical wall, 180 ceiling
+  double normal_velocity = 1.4;    // m/s towards the surface, > 0
+  double tangential_velocity = 0;  // m/s along the surface, + up-slope
+  double pitch_deg = 0;            // body misalignment to the surface
+  double pitch_rate_deg = 0;       // deg/s
 };
 
 /// One sample of a trajectory for --trace output.
@@ -77,8 +77,8 @@ class Simulator {
   Result Run(const model::CompiledModel& model, const Scenario& scenario);
 
   /// As Run(), and streams samples every `dt` seconds (and at every event) to `sink`.
-  Result RunWithTrace(const model::CompiledModel& model, const Scenario& scenario,
-                      TraceSink* sink, double dt = 1e-3);
+  Result RunWithTrace(const model::CompiledModel& model, const Scenario& scenario, TraceSink* sink,
+                      double dt = 1e-3);
 
   /// Description of the SUNDIALS build linked into this binary.
   static const char* SundialsBuild();

@@ -1,11 +1,11 @@
 #include "common/config/yaml_proto.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "client/cli/model_loading.h"
 #include "worker/model/paper_parameters.h"
@@ -143,7 +143,8 @@ TEST(YamlProtoTest, ResolveDoublePath) {
 TEST(YamlProtoTest, ToYamlRoundTrips) {
   const Model original = model::PaperModel();
   Model copy;
-  ASSERT_TRUE(MergeYaml(YAML::Load(ToYaml(original)), &copy, "dump", cli::ModelMergeOptions()).ok());
+  ASSERT_TRUE(
+      MergeYaml(YAML::Load(ToYaml(original)), &copy, "dump", cli::ModelMergeOptions()).ok());
   EXPECT_EQ(copy.SerializeAsString(), original.SerializeAsString());
 }
 

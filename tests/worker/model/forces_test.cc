@@ -1,9 +1,9 @@
 #include "worker/model/forces.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "worker/model/paper_parameters.h"
 
@@ -65,8 +65,8 @@ TEST(ForcesTest, ContactForcesActOnlyInTheirModesAndGiveMoments) {
   EXPECT_EQ(f.wall.norm(), 0.0);  // not in contact mode: no wall force
   modes.wall_in = true;
   ComputeForces(m, g, modes, s, k, &f);
-  EXPECT_NEAR(f.wall.y(), m.wall_stiffness * k.wall_delta + m.wall_normal_damping * k.wall_delta_rate,
-              1e-9);
+  EXPECT_NEAR(f.wall.y(),
+              m.wall_stiffness * k.wall_delta + m.wall_normal_damping * k.wall_delta_rate, 1e-9);
   // The wall pushes at M, below and beside the centre of mass: its moment is r_M x F.
   const double expected = k.r_mech.x() * f.wall.y() - k.r_mech.y() * f.wall.x() +
                           k.r_mech.x() * f.rebound.y() - k.r_mech.y() * f.rebound.x();
@@ -118,8 +118,7 @@ void ExpectBoundHolds(const perch::v1::Model& spec, double surface_deg) {
     ComputeKinematics(m, s, &k);
     ASSERT_NEAR(k.p_mech.x(), r.x(), 1e-12);
     const double e = LatchedEnergy(m, g, modes, s, k);
-    ASSERT_GE(e, bound) << "surface " << surface_deg << " load angle " << a << " pitch "
-                        << s.theta;
+    ASSERT_GE(e, bound) << "surface " << surface_deg << " load angle " << a << " pitch " << s.theta;
   }
 }
 

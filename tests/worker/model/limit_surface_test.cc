@@ -1,8 +1,8 @@
 #include "worker/model/limit_surface.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "worker/model/paper_parameters.h"
 
@@ -73,15 +73,16 @@ TEST(PolygonLimitSurfaceTest, MicrospineHalfPolygonIsMirroredAndLinearOnEdges) {
   EXPECT_NEAR(ls.LoadFraction({9.0, 0}), 1.0, 1e-12);
   EXPECT_NEAR(ls.LoadFraction({-9.0, 0}), 1.0, 1e-12);
   EXPECT_NEAR(ls.LoadFraction({0, 3.6}), 1.0, 1e-12);
-  EXPECT_NEAR(ls.LoadFraction({-3.0, 3.4}), 1.0, 1e-12);   // mirrored vertex
-  EXPECT_NEAR(ls.LoadFraction({7.0, 2.2}), 1.0, 1e-12);    // midpoint of an edge
+  EXPECT_NEAR(ls.LoadFraction({-3.0, 3.4}), 1.0, 1e-12);  // mirrored vertex
+  EXPECT_NEAR(ls.LoadFraction({7.0, 2.2}), 1.0, 1e-12);   // midpoint of an edge
   EXPECT_NEAR(ls.LoadFraction({3.5, 1.1}), 0.5, 1e-12);
   EXPECT_TRUE(ls.convex());
   EXPECT_DOUBLE_EQ(ls.BoundarySagitta(), 0.0);
   const PadLoad at{4.0, 2.0}, rate{1.0, 0.5};
   const double h = 1e-7;
   const double fd = (ls.LoadFraction({at.shear + h, at.normal + 0.5 * h}) -
-                     ls.LoadFraction({at.shear - h, at.normal - 0.5 * h})) / (2 * h);
+                     ls.LoadFraction({at.shear - h, at.normal - 0.5 * h})) /
+                    (2 * h);
   EXPECT_NEAR(ls.FractionRate(at, rate), fd, 1e-6);
 }
 

@@ -1,10 +1,10 @@
 // The paper's checkable claims (Sections II-III, Figs. 6, 9, 11) as tests of the model with
 // its default parameters. Tolerances are stated with their reasons next to each check.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "client/cli/model_loading.h"
 #include "worker/model/compiled_model.h"
@@ -19,7 +19,7 @@ using sim::Outcome;
 constexpr double kVertical = 90, kInverted = 180;
 
 sim::Result Simulate(const perch::v1::Model& spec, double surface, double vn, double vt,
-                double pitch = 0) {
+                     double pitch = 0) {
   static sim::Simulator simulator;  // one per test binary; tests run sequentially
   const model::CompiledModel m = model::Compile(spec);
   return simulator.Run(m, {surface, vn, vt, pitch, 0});
@@ -35,8 +35,8 @@ perch::v1::Model With(std::vector<std::string> sets) {
 struct Envelope {
   static constexpr int kNn = 34, kNt = 13;
   Outcome cell[kNt][kNn];
-  static double Vn(int i) { return 0.2 + 0.1 * i; }   // 0.2 .. 3.5 m/s
-  static double Vt(int j) { return 0.1 * j; }         // 0 .. 1.2 m/s
+  static double Vn(int i) { return 0.2 + 0.1 * i; }  // 0.2 .. 3.5 m/s
+  static double Vt(int j) { return 0.1 * j; }        // 0 .. 1.2 m/s
   int successes = 0;
   double min_success_vn = 1e9;  // at v_t = 0
   double max_success_vn = 0;    // at v_t = 0
@@ -73,7 +73,7 @@ TEST(PaperClaimsTest, EngagementAbsorbsAbout0017JoulesTenPercentAt17MetresPerSec
   EXPECT_NEAR(r.figures.engagement_energy, 0.017, 0.017 * 0.03);
   const double kinetic = 0.5 * m.body().mass() * 1.7 * 1.7;
   const double fraction = r.figures.engagement_energy / kinetic;
-  EXPECT_NEAR(fraction, 0.10, 0.01);  // "~10%": 9.8%
+  EXPECT_NEAR(fraction, 0.10, 0.01);                          // "~10%": 9.8%
   EXPECT_NEAR(1.0 - std::sqrt(1.0 - fraction), 0.05, 0.005);  // "~5%" of the velocity
 }
 
@@ -164,9 +164,9 @@ TEST(PaperClaimsTest, MoreFoamDampingEnlargesTheEnvelope) {
 // removed (ASSUMPTIONS.md): the arms keep their compliant contact with the surface.
 TEST(PaperClaimsTest, SoftReboundSpringWithoutFoamDampingEnlargesAndLowersMinimumVelocity) {
   const Envelope base = Sweep(model::PaperModel(), kVertical);
-  const Envelope soft = Sweep(
-      With({"rebound.stiffness=25", "foam.normal_damping=0", "foam.tangential_damping=0"}),
-      kVertical);
+  const Envelope soft =
+      Sweep(With({"rebound.stiffness=25", "foam.normal_damping=0", "foam.tangential_damping=0"}),
+            kVertical);
   EXPECT_GT(soft.successes, base.successes);
   EXPECT_LT(soft.min_success_vn, base.min_success_vn);
   EXPECT_GT(soft.max_success_vn, base.max_success_vn);

@@ -2,11 +2,11 @@
 // (v_n, v_t) the outcome is identical at the chosen tolerances and at a tenth of them, and
 // stopping early by the energy bound never changes an outcome compared with simulating
 // every perch to the full horizon.
+#include <gtest/gtest.h>
+
 #include <ostream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "client/cli/model_loading.h"
 #include "worker/model/compiled_model.h"
@@ -80,13 +80,14 @@ TEST_P(ConvergenceTest, EnergyStopNeverChangesAnOutcome) {
 
 INSTANTIATE_TEST_SUITE_P(
     Configurations, ConvergenceTest,
-    testing::Values(Case{"vertical", 90, 0, {}}, Case{"vertical_20deg", 90, 20, {}},
-                    Case{"inverted", 180, 0, {}},
-                    Case{"microspine", 90, 0, {"gripper.preset=microspine"}},
-                    Case{"soft_undamped_foam", 90, 0,
-                         {"rebound.stiffness=25", "foam.normal_damping=0",
-                          "foam.tangential_damping=0"}},
-                    Case{"pad_slip", 90, 0, {"effects.pad_slip.enabled=true"}}),
+    testing::Values(
+        Case{"vertical", 90, 0, {}}, Case{"vertical_20deg", 90, 20, {}},
+        Case{"inverted", 180, 0, {}}, Case{"microspine", 90, 0, {"gripper.preset=microspine"}},
+        Case{"soft_undamped_foam",
+             90,
+             0,
+             {"rebound.stiffness=25", "foam.normal_damping=0", "foam.tangential_damping=0"}},
+        Case{"pad_slip", 90, 0, {"effects.pad_slip.enabled=true"}}),
     [](const testing::TestParamInfo<Case>& info) { return std::string(info.param.name); });
 
 }  // namespace

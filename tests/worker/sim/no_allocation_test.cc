@@ -2,10 +2,10 @@
 // requirement: CVODE/ARKODE memory is reused across trajectories). Counts calls to
 // malloc/calloc/realloc by interposing them in this executable (glibc's __libc_* do the
 // work), so allocations inside SUNDIALS are counted too.
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <cstddef>
-
-#include <gtest/gtest.h>
 
 #include "client/cli/model_loading.h"
 #include "worker/model/compiled_model.h"
@@ -59,8 +59,8 @@ TEST(NoAllocationTest, InterpositionWorks) {
 
 TEST(NoAllocationTest, TrajectoriesAllocateNothingAfterSetUp) {
   for (const char* method : {"erk_dp", "adams", "bdf"}) {
-    auto spec = cli::LoadModel({"", "", {std::string("solver.method=") + method,
-                                         "effects.pad_slip.enabled=true"}});
+    auto spec = cli::LoadModel(
+        {"", "", {std::string("solver.method=") + method, "effects.pad_slip.enabled=true"}});
     ASSERT_TRUE(spec.ok());
     const model::CompiledModel m = model::Compile(*spec);
     Simulator s;

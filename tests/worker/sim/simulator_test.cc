@@ -1,14 +1,14 @@
 #include "worker/sim/simulator.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include "client/cli/model_loading.h"
 #include "worker/model/forces.h"
@@ -48,10 +48,9 @@ TEST(SimulatorTest, InvalidScenarioThrowsPhysicalFailuresDoNot) {
 
 TEST(SimulatorTest, SolverFailureIsAnOutcomeWithAMessage) {
   // A tolerance far tighter than the step budget allows: the integrator gives up.
-  const model::CompiledModel m =
-      CompileWith({"solver.max_steps=100", "solver.rtol=1e-12", "solver.atol_position=1e-15",
-                   "solver.atol_velocity=1e-15", "solver.atol_angle=1e-15",
-                   "solver.atol_rate=1e-15"});
+  const model::CompiledModel m = CompileWith(
+      {"solver.max_steps=100", "solver.rtol=1e-12", "solver.atol_position=1e-15",
+       "solver.atol_velocity=1e-15", "solver.atol_angle=1e-15", "solver.atol_rate=1e-15"});
   Simulator s;
   const Result r = s.Run(m, {90, 1.4, 0.3, 0, 0});
   EXPECT_EQ(r.outcome, Outcome::kSolverError);
@@ -116,8 +115,8 @@ double EnergyAt(const model::CompiledModel& m, const TraceSample& s, double anch
   modes.anchor_x = anchor_x;
   model::Kinematics k;
   model::ComputeKinematics(m, s.state, &k);
-  return model::LatchedEnergy(m, model::GravityInSurfaceFrame(kPi / 2, m.gravity), modes,
-                              s.state, k);
+  return model::LatchedEnergy(m, model::GravityInSurfaceFrame(kPi / 2, m.gravity), modes, s.state,
+                              k);
 }
 
 TEST(SimulatorTest, LatchedEnergyIsConservedWithoutDampersAndFallsWithThem) {
@@ -126,9 +125,9 @@ TEST(SimulatorTest, LatchedEnergyIsConservedWithoutDampersAndFallsWithThem) {
     if (!damped) {
       // Tight tolerances, so what remains is the model's consistency, not integration error
       // (at the default rtol 1e-6 the drift is ~4e-4 of the energy).
-      for (const char* k : {"solver.rtol=1e-10", "solver.atol_position=1e-13",
-                            "solver.atol_velocity=1e-11", "solver.atol_angle=1e-12",
-                            "solver.atol_rate=1e-11"}) {
+      for (const char* k :
+           {"solver.rtol=1e-10", "solver.atol_position=1e-13", "solver.atol_velocity=1e-11",
+            "solver.atol_angle=1e-12", "solver.atol_rate=1e-11"}) {
         sets.push_back(k);
       }
       for (const char* k : {"foam.normal_damping=0", "foam.tangential_damping=0",
@@ -181,7 +180,8 @@ TEST(SimulatorTest, MethodsAgreeOnOutcomes) {
     Simulator s;
     std::vector<Outcome> outcomes;
     for (double vn = 0.3; vn < 3.5; vn += 0.4) {
-      for (double vt = 0.0; vt < 1.2; vt += 0.3) outcomes.push_back(s.Run(m, {90, vn, vt, 0, 0}).outcome);
+      for (double vt = 0.0; vt < 1.2; vt += 0.3)
+        outcomes.push_back(s.Run(m, {90, vn, vt, 0, 0}).outcome);
     }
     if (first.empty()) {
       first = outcomes;
