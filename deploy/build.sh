@@ -8,5 +8,5 @@ if [ "$(id -u)" = 0 ]; then
 else
   deploy/setup.sh --no-apt
 fi
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPERCH_DEPS="${PERCH_DEPS:-/opt/perch-deps}" "$@" >/dev/null
 cmake --build build -j"$(nproc)"
