@@ -43,6 +43,11 @@ find_package(yaml-cpp 0.7 CONFIG REQUIRED)
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 find_package(GTest 1.12 CONFIG REQUIRED)
 find_package(benchmark 1.7 CONFIG REQUIRED)
+find_package(Boost 1.74 CONFIG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo cairo-png cairo-svg)
+# Random123 is header-only without a CMake config.
+find_path(R123_INCLUDE_DIR Random123/philox.h REQUIRED)
 include(GoogleTest)
 
 # Provenance compiled into every binary (perch --version).

@@ -1,12 +1,35 @@
+# Envelope statistics (shared by `perch run`, `perch envelope`, `perch compare`).
+add_library(perch_envelope STATIC
+  envelope/build_envelope.cc
+  envelope/envelope.cc
+  envelope/envelope_io.cc
+  envelope/summary.cc
+  trials/trials.cc
+)
+target_include_directories(perch_envelope PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(perch_envelope PUBLIC perch_runner Boost::headers nlohmann_json::nlohmann_json)
+
+# Envelope figures drawn with cairo (SVG and PNG).
+add_library(perch_plot STATIC
+  plot/envelope_plot.cc
+)
+target_include_directories(perch_plot PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(perch_plot PUBLIC perch_envelope perch_common PkgConfig::CAIRO)
+
 # The `perch` command line.
 add_library(perch_cli_lib STATIC
+  cli/envelope_commands.cc
   cli/model_loading.cc
+  cli/progress.cc
+  cli/run_command.cc
   cli/simulate_command.cc
   cli/trace_csv.cc
+  envelope/outputs.cc
+  sweep/sweep_loader.cc
 )
 target_include_directories(perch_cli_lib PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(perch_cli_lib PUBLIC perch_sim perch_common CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+target_link_libraries(perch_cli_lib PUBLIC perch_sim perch_runner perch_envelope perch_plot
+                      perch_common CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 add_executable(perch cli/main.cc)
 target_link_libraries(perch PRIVATE perch_cli_lib)

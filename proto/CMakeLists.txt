@@ -3,6 +3,7 @@ set(PERCH_PROTOS
   perch/v1/options.proto
   perch/v1/effects.proto
   perch/v1/model.proto
+  perch/v1/sweep.proto
 )
 add_library(perch_proto STATIC)
 target_sources(perch_proto PRIVATE ${PERCH_PROTOS})

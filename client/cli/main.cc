@@ -4,6 +4,8 @@
 #include <exception>
 
 #include "build_info.h"
+#include "client/cli/envelope_commands.h"
+#include "client/cli/run_command.h"
 #include "client/cli/simulate_command.h"
 
 int main(int argc, char** argv) {
@@ -14,6 +16,9 @@ int main(int argc, char** argv) {
                                         perch::kSundialsBuild);
   int exit_code = 0;
   perch::cli::AddSimulateCommand(app, &exit_code);
+  perch::cli::AddRunCommand(app, &exit_code);
+  perch::cli::AddEnvelopeCommand(app, &exit_code);
+  perch::cli::AddCompareCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

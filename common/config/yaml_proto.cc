@@ -171,6 +171,15 @@ class Merger {
   Status MergeMessage(const YAML::Node& node, Message* msg, const std::string& path) {
     const Descriptor* type = msg->GetDescriptor();
     if (node.IsNull()) return Status::Ok();
+    // Shorthand: a plain name where a message with a `name` field is expected
+    // (`configurations: [vertical, inverted]`).
+    if (node.IsScalar()) {
+      const FieldDescriptor* name = type->FindFieldByName("name");
+      if (name != nullptr && name->type() == FieldDescriptor::TYPE_STRING && !name->is_repeated()) {
+        msg->GetReflection()->SetString(msg, name, node.Scalar());
+        return Status::Ok();
+      }
+    }
     if (!node.IsMap()) {
       return Status::InvalidArgument(Where(source_, node) + ": '" +
                                      (path.empty() ? std::string("<top level>") : path) +

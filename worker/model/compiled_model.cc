@@ -9,7 +9,7 @@ namespace {
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 }  // namespace
 
-CompiledModel Compile(const perch::v1::Model& spec) {
+CompiledModel Compile(const perch::v1::Model& spec, const LimitSurfaceHolder* limit_surface) {
   CompiledModel m;
   const auto& body = spec.body();
   m.mass = body.mass();
@@ -59,7 +59,8 @@ CompiledModel Compile(const perch::v1::Model& spec) {
     throw std::invalid_argument("rebound.stiffness must be positive");
   }
 
-  m.limit_surface = LimitSurfaceHolder(spec.gripper().limit_surface());
+  m.limit_surface =
+      limit_surface ? *limit_surface : LimitSurfaceHolder(spec.gripper().limit_surface());
   m.solver = spec.solver();
   m.effects = ConfigureEffects(spec.effects());
   for (int i = 0; i < m.effects.count; ++i) {

@@ -56,6 +56,10 @@ struct CompiledModel {
 /// Builds the compiled model. Throws std::invalid_argument with the field's path if the
 /// parameters are inconsistent (e.g. a foam longer than the gear can reach); values are
 /// expected to have passed config::ValidateRanges() already.
-CompiledModel Compile(const perch::v1::Model& model);
+/// `limit_surface`, when given, is used instead of building the limit surface from the
+/// model (Monte Carlo runners reuse it when no sampled parameter touches it: building the
+/// boundary polyline is most of Compile()'s cost).
+CompiledModel Compile(const perch::v1::Model& model,
+                      const LimitSurfaceHolder* limit_surface = nullptr);
 
 }  // namespace perch::model

@@ -1,0 +1,167 @@
+#include "client/cli/envelope_commands.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <sys/stat.h>
+
+#include "client/envelope/envelope_io.h"
+#include "client/envelope/outputs.h"
+#include "client/envelope/summary.h"
+#include "client/plot/envelope_plot.h"
+#include "client/trials/trials.h"
+
+namespace perch::cli {
+namespace {
+
+bool IsDirectory(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+struct EnvelopeOptions {
+  std::string source;  // an output directory of `perch run`
+  std::string measured;
+  bool json = false;
+};
+
+int RunEnvelope(const EnvelopeOptions& o) {
+  if (!IsDirectory(o.source)) {
+    std::fprintf(stderr,
+                 "perch envelope: '%s' is not a directory; give the --out directory of `perch "
+                 "run` (sweep ids of a running coordinator are the distributed service's)\n",
+                 o.source.c_str());
+    return 2;
+  }
+  envelope::Provenance prov;
+  perch::v1::SweepSpec spec;
+  auto env = envelope::ReadEnvelopeJson(o.source + "/envelope.json", &prov, &spec);
+  if (!env.ok()) {
+    std::fprintf(stderr, "perch envelope: %s\n", env.status().message().c_str());
+    return 2;
+  }
+  if (!o.measured.empty()) {
+    auto trials = trials::ReadTrials(o.measured);
+    if (!trials.ok()) {
+      std::fprintf(stderr, "perch envelope: %s\n", trials.status().message().c_str());
+      return 2;
+    }
+    plot::PlotOptions po;
+    po.title = prov.sweep_name + " with measured trials";
+    po.measured = trials::Summarise(*trials);
+    if (Status st = plot::WriteEnvelopePlots(*env, po, o.source + "/envelope-measured.svg",
+                                             o.source + "/envelope-measured.png");
+        !st.ok()) {
+      std::fprintf(stderr, "perch envelope: %s\n", st.message().c_str());
+      return 1;
+    }
+  }
+  if (o.json) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const auto& s : envelope::Summarise(*env)) {
+      j.push_back({{"panel", s.label},
+                   {"cells", s.cells},
+                   {"success_cells", s.success_cells},
+                   {"uncertain_cells", s.uncertain_cells},
+                   {"success_area", s.success_area},
+                   {"row_vt", s.row_vt},
+                   {"min_perch_vn", Num(s.min_perch_vn)},
+                   {"max_perch_vn", Num(s.max_perch_vn)}});
+    }
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("%s", envelope::SummaryText(*env).c_str());
+    if (!o.measured.empty()) {
+      std::printf("measured overlay: %s/envelope-measured.{svg,png}\n", o.source.c_str());
+    }
+  }
+  return 0;
+}
+
+struct CompareOptions {
+  std::string base, next, out;
+};
+
+int RunCompare(const CompareOptions& o) {
+  auto read = [](const std::string& dir) {
+    return envelope::ReadEnvelopeJson(dir + "/envelope.json");
+  };
+  auto base = read(o.base);
+  if (!base.ok()) {
+    std::fprintf(stderr, "perch compare: base: %s\n", base.status().message().c_str());
+    return 2;
+  }
+  auto next = read(o.next);
+  if (!next.ok()) {
+    std::fprintf(stderr, "perch compare: new: %s\n", next.status().message().c_str());
+    return 2;
+  }
+  auto rows = envelope::Compare(*base, *next);
+  if (!rows.ok()) {
+    std::fprintf(stderr, "perch compare: %s\n", rows.status().message().c_str());
+    return 2;
+  }
+  if (Status st = envelope::MakeDirectories(o.out); !st.ok()) {
+    std::fprintf(stderr, "perch compare: %s\n", st.message().c_str());
+    return 1;
+  }
+  plot::PlotOptions po;
+  po.title = next->sweep_name + " vs " + base->sweep_name + " (dashed)";
+  po.base = &*base;
+  if (Status st = plot::WriteEnvelopePlots(*next, po, o.out + "/compare.svg", o.out + "/compare.png");
+      !st.ok()) {
+    std::fprintf(stderr, "perch compare: %s\n", st.message().c_str());
+    return 1;
+  }
+  nlohmann::json j;
+  j["base"] = base->sweep_name;
+  j["new"] = next->sweep_name;
+  j["panels"] = nlohmann::json::array();
+  for (const auto& r : *rows) {
+    j["panels"].push_back({{"panel", r.label},
+                           {"cells_gained", r.gained},
+                           {"cells_lost", r.lost},
+                           {"base_success_area", r.base_area},
+                           {"new_success_area", r.new_area},
+                           {"base_min_perch_vn", Num(r.base_min_vn)},
+                           {"new_min_perch_vn", Num(r.new_min_vn)},
+                           {"base_max_perch_vn", Num(r.base_max_vn)},
+                           {"new_max_perch_vn", Num(r.new_max_vn)}});
+  }
+  std::ofstream(o.out + "/compare.json") << j.dump(2) << "\n";
+  const std::string text = envelope::ComparisonText(*rows);
+  std::ofstream(o.out + "/compare.txt") << text;
+  std::printf("%s: %s vs base %s\n%s", o.out.c_str(), next->sweep_name.c_str(),
+              base->sweep_name.c_str(), text.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void AddEnvelopeCommand(CLI::App& app, int* exit_code) {
+  auto o = std::make_shared<EnvelopeOptions>();
+  CLI::App* cmd = app.add_subcommand("envelope", "Summarise an envelope written by `perch run`");
+  cmd->add_option("dir", o->source, "output directory of `perch run`")->required();
+  cmd->add_option("--measured", o->measured,
+                  "measured trials CSV: also draw envelope-measured.{svg,png} with k/n markers");
+  cmd->add_flag("--json", o->json, "print the summary as JSON");
+  cmd->callback([o, exit_code] { *exit_code = RunEnvelope(*o); });
+}
+
+void AddCompareCommand(CLI::App& app, int* exit_code) {
+  auto o = std::make_shared<CompareOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "compare", "Compare a design's envelope with a base envelope (cells gained and lost)");
+  cmd->add_option("base", o->base, "base envelope directory")->required();
+  cmd->add_option("new", o->next, "new envelope directory")->required();
+  cmd->add_option("--out", o->out, "where compare.{svg,png,json,txt} go")->required();
+  cmd->callback([o, exit_code] { *exit_code = RunCompare(*o); });
+}
+
+}  // namespace perch::cli

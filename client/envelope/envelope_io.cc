@@ -1,0 +1,259 @@
+#include "client/envelope/envelope_io.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <google/protobuf/util/json_util.h>
+#include <nlohmann/json.hpp>
+
+#include "build_info.h"
+
+namespace perch::envelope {
+namespace {
+
+std::string Fmt(const char* format, double v) {
+  if (!std::isfinite(v)) return "";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), format, v);
+  return buf;
+}
+
+nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+double JsonNum(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : kNaN; }
+
+// Writes `text` to `path` atomically (temporary file, then rename), reporting errors by path.
+Status WriteFile(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) return Status::IoError(path + ": cannot write (" + std::strerror(errno) + ")");
+  const size_t written = std::fwrite(text.data(), 1, text.size(), f);
+  const bool ok = written == text.size() && std::fflush(f) == 0;
+  const int err = errno;
+  std::fclose(f);
+  if (!ok) {
+    std::remove(tmp.c_str());
+    return Status::IoError(path + ": write failed (" + std::strerror(err) + ")");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    return Status::IoError(path + ": cannot rename into place (" + std::strerror(errno) + ")");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+std::string ModelHash(const perch::v1::SweepSpec& resolved) {
+  uint64_t h = 1469598103934665603ull;
+  for (const auto& cfg : resolved.configurations()) {
+    std::string bytes;
+    {
+      google::protobuf::io::StringOutputStream sos(&bytes);
+      google::protobuf::io::CodedOutputStream cos(&sos);
+      cos.SetSerializationDeterministic(true);
+      cfg.resolved_model().SerializeToCodedStream(&cos);
+    }
+    for (unsigned char ch : cfg.name() + '\0' + bytes) {
+      h ^= ch;
+      h *= 1099511628211ull;
+    }
+  }
+  char buf[20];
+  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+Provenance MakeProvenance(const perch::v1::SweepSpec& resolved, bool complete) {
+  Provenance p;
+  p.sweep_name = resolved.name();
+  p.perch_version = kPerchVersion;
+  p.git_commit = kGitCommit;
+  p.sundials = kSundialsBuild;
+  p.model_hash = ModelHash(resolved);
+  p.seed = resolved.seed();
+  p.samples_per_cell = static_cast<uint32_t>(resolved.samples_per_cell());
+  p.complete = complete;
+  if (resolved.configurations_size() > 0) {
+    const auto& s = resolved.configurations(0).resolved_model().solver();
+    char buf[256];
+    std::snprintf(buf, sizeof(buf),
+                  "%s rtol=%g atol_position=%g m atol_angle=%g rad atol_velocity=%g m/s "
+                  "atol_rate=%g rad/s",
+                  perch::v1::Solver::Method_Name(s.method()).c_str(), s.rtol(),
+                  s.atol_position(), s.atol_angle(), s.atol_velocity(), s.atol_rate());
+    p.solver = buf;
+  }
+  return p;
+}
+
+Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path) {
+  std::ostringstream out;
+  out << "# perch landing envelope: " << prov.sweep_name << "\n"
+      << "# perch_version: " << prov.perch_version << "\n"
+      << "# git_commit: " << prov.git_commit << "\n"
+      << "# sundials: " << prov.sundials << "\n"
+      << "# solver: " << prov.solver << "\n"
+      << "# model_hash: " << prov.model_hash << "\n"
+      << "# seed: " << prov.seed << "\n"
+      << "# samples_per_cell: " << prov.samples_per_cell << "\n"
+      << "# complete: " << (prov.complete ? "true" : "false") << "\n"
+      << "# intervals: 95% Wilson score and Jeffreys; means over trajectories that latched\n";
+  out << "configuration,surface_angle_deg,pitch_deg,normal_velocity_m_s,tangential_velocity_m_s,"
+         "n,k";
+  for (sim::Outcome o : sim::kAllOutcomes) out << "," << sim::OutcomeName(o);
+  out << ",p_hat,wilson_lo,wilson_hi,jeffreys_lo,jeffreys_hi,dominant_failure,"
+         "uncertain_boundary,mean_peak_rebound_force_n,mean_limit_margin,mean_latch_time_s\n";
+  for (const CellStats& c : env.cells) {
+    const Panel& p = env.panels[static_cast<size_t>(c.panel)];
+    out << p.configuration << "," << Fmt("%.4f", p.surface_angle) << "," << Fmt("%.4f", p.pitch)
+        << "," << Fmt("%.6f", c.normal_velocity) << "," << Fmt("%.6f", c.tangential_velocity)
+        << "," << c.n << "," << c.k;
+    for (sim::Outcome o : sim::kAllOutcomes) out << "," << c.counts[sim::OutcomeIndex(o)];
+    out << "," << Fmt("%.6f", c.p_hat) << "," << Fmt("%.6f", c.wilson_lo) << ","
+        << Fmt("%.6f", c.wilson_hi) << "," << Fmt("%.6f", c.jeffreys_lo) << ","
+        << Fmt("%.6f", c.jeffreys_hi) << ","
+        << (c.has_failure ? sim::OutcomeName(c.dominant_failure) : "") << ","
+        << (c.uncertain() ? 1 : 0) << "," << Fmt("%.6f", c.mean_peak_rebound_force) << ","
+        << Fmt("%.6f", c.mean_limit_margin) << "," << Fmt("%.7f", c.mean_latch_time) << "\n";
+  }
+  return WriteFile(path, out.str());
+}
+
+Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
+                         const perch::v1::SweepSpec& resolved, const std::string& path) {
+  nlohmann::ordered_json j;
+  j["format"] = "perch.envelope.v1";
+  j["provenance"] = {{"sweep_name", prov.sweep_name},   {"perch_version", prov.perch_version},
+                     {"git_commit", prov.git_commit},   {"sundials", prov.sundials},
+                     {"solver", prov.solver},           {"model_hash", prov.model_hash},
+                     {"seed", prov.seed},               {"samples_per_cell", prov.samples_per_cell},
+                     {"complete", prov.complete}};
+  std::string spec_json;
+  google::protobuf::util::JsonPrintOptions options;
+  options.preserve_proto_field_names = true;
+  if (!google::protobuf::util::MessageToJsonString(resolved, &spec_json, options).ok()) {
+    return Status::Internal("cannot convert the sweep spec to JSON");
+  }
+  j["sweep"] = nlohmann::ordered_json::parse(spec_json);
+  j["panels"] = nlohmann::ordered_json::array();
+  for (const Panel& p : env.panels) {
+    j["panels"].push_back({{"configuration", p.configuration},
+                           {"surface_angle_deg", p.surface_angle},
+                           {"pitch_deg", p.pitch},
+                           {"normal_velocities", p.normal_velocities},
+                           {"tangential_velocities", p.tangential_velocities}});
+  }
+  j["cells"] = nlohmann::ordered_json::array();
+  for (const CellStats& c : env.cells) {
+    nlohmann::ordered_json counts;
+    for (sim::Outcome o : sim::kAllOutcomes) {
+      counts[std::string(sim::OutcomeName(o))] = c.counts[sim::OutcomeIndex(o)];
+    }
+    j["cells"].push_back(
+        {{"panel", c.panel},
+         {"vn_index", c.vn_index},
+         {"vt_index", c.vt_index},
+         {"normal_velocity", c.normal_velocity},
+         {"tangential_velocity", c.tangential_velocity},
+         {"n", c.n},
+         {"k", c.k},
+         {"counts", counts},
+         {"p_hat", Num(c.p_hat)},
+         {"wilson", {Num(c.wilson_lo), Num(c.wilson_hi)}},
+         {"jeffreys", {Num(c.jeffreys_lo), Num(c.jeffreys_hi)}},
+         {"dominant_failure",
+          c.has_failure ? nlohmann::ordered_json(std::string(sim::OutcomeName(c.dominant_failure)))
+                        : nlohmann::ordered_json()},
+         {"uncertain_boundary", c.uncertain()},
+         {"mean_peak_rebound_force_n", Num(c.mean_peak_rebound_force)},
+         {"mean_limit_margin", Num(c.mean_limit_margin)},
+         {"mean_latch_time_s", Num(c.mean_latch_time)}});
+  }
+  return WriteFile(path, j.dump(1) + "\n");
+}
+
+StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov,
+                                    perch::v1::SweepSpec* spec) {
+  std::ifstream in(path);
+  if (!in) {
+    return Status::NotFound(path + ": cannot open (give the --out directory of `perch run`)");
+  }
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    return Status::Corruption(path + ": not valid JSON: " + e.what());
+  }
+  if (j.value("format", "") != "perch.envelope.v1") {
+    return Status::Corruption(path + ": not a perch envelope (format perch.envelope.v1)");
+  }
+  try {
+    Envelope env;
+    const auto& pv = j.at("provenance");
+    env.sweep_name = pv.at("sweep_name").get<std::string>();
+    env.planned_per_cell = pv.at("samples_per_cell").get<uint32_t>();
+    env.complete = pv.at("complete").get<bool>();
+    if (prov) {
+      prov->sweep_name = env.sweep_name;
+      prov->perch_version = pv.at("perch_version").get<std::string>();
+      prov->git_commit = pv.at("git_commit").get<std::string>();
+      prov->sundials = pv.at("sundials").get<std::string>();
+      prov->solver = pv.at("solver").get<std::string>();
+      prov->model_hash = pv.at("model_hash").get<std::string>();
+      prov->seed = pv.at("seed").get<uint64_t>();
+      prov->samples_per_cell = env.planned_per_cell;
+      prov->complete = env.complete;
+    }
+    if (spec) {
+      if (!google::protobuf::util::JsonStringToMessage(j.at("sweep").dump(), spec).ok()) {
+        return Status::Corruption(path + ": the sweep spec does not parse");
+      }
+    }
+    for (const auto& p : j.at("panels")) {
+      Panel panel;
+      panel.configuration = p.at("configuration").get<std::string>();
+      panel.surface_angle = p.at("surface_angle_deg").get<double>();
+      panel.pitch = p.at("pitch_deg").get<double>();
+      panel.normal_velocities = p.at("normal_velocities").get<std::vector<double>>();
+      panel.tangential_velocities = p.at("tangential_velocities").get<std::vector<double>>();
+      panel.cells.assign(panel.normal_velocities.size() * panel.tangential_velocities.size(), -1);
+      env.panels.push_back(std::move(panel));
+    }
+    for (const auto& c : j.at("cells")) {
+      CellStats s;
+      s.panel = c.at("panel").get<int>();
+      s.vn_index = c.at("vn_index").get<int>();
+      s.vt_index = c.at("vt_index").get<int>();
+      s.normal_velocity = c.at("normal_velocity").get<double>();
+      s.tangential_velocity = c.at("tangential_velocity").get<double>();
+      s.n = c.at("n").get<uint32_t>();
+      for (sim::Outcome o : sim::kAllOutcomes) {
+        s.counts[sim::OutcomeIndex(o)] = c.at("counts").at(std::string(sim::OutcomeName(o)));
+      }
+      s.mean_peak_rebound_force = JsonNum(c.at("mean_peak_rebound_force_n"));
+      s.mean_limit_margin = JsonNum(c.at("mean_limit_margin"));
+      s.mean_latch_time = JsonNum(c.at("mean_latch_time_s"));
+      ComputeStats(&s);
+      if (s.panel < 0 || s.panel >= static_cast<int>(env.panels.size())) {
+        return Status::Corruption(path + ": a cell refers to a missing panel");
+      }
+      Panel& panel = env.panels[static_cast<size_t>(s.panel)];
+      const size_t index = static_cast<size_t>(s.vt_index) * panel.normal_velocities.size() +
+                           static_cast<size_t>(s.vn_index);
+      if (index >= panel.cells.size()) return Status::Corruption(path + ": cell outside its panel");
+      panel.cells[index] = static_cast<int>(env.cells.size());
+      env.cells.push_back(s);
+    }
+    return env;
+  } catch (const nlohmann::json::exception& e) {
+    return Status::Corruption(path + ": missing or wrong field: " + e.what());
+  }
+}
+
+}  // namespace perch::envelope

@@ -1,0 +1,168 @@
+#include "client/envelope/summary.h"
+
+#include <cmath>
+#include <cstdio>
+
+namespace perch::envelope {
+namespace {
+
+// Width of grid cell i along an axis (half way to the neighbours; the edge cells mirror).
+double CellWidth(const std::vector<double>& v, size_t i) {
+  if (v.size() < 2) return 1.0;
+  const double left = i > 0 ? v[i] - v[i - 1] : v[1] - v[0];
+  const double right = i + 1 < v.size() ? v[i + 1] - v[i] : v[i] - v[i - 1];
+  return 0.5 * (left + right);
+}
+
+size_t RowClosestToZero(const Panel& p) {
+  size_t best = 0;
+  for (size_t j = 1; j < p.tangential_velocities.size(); ++j) {
+    if (std::fabs(p.tangential_velocities[j]) < std::fabs(p.tangential_velocities[best])) best = j;
+  }
+  return best;
+}
+
+std::string Speed(double v) {
+  if (!std::isfinite(v)) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.2f", v);
+  return buf;
+}
+
+std::string Delta(double a, double b) {
+  if (!std::isfinite(a) || !std::isfinite(b)) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), " (%+.2f)", b - a);
+  return buf;
+}
+
+bool Perches(const CellStats& c) { return c.n > 0 && c.p_hat >= 0.5; }
+
+}  // namespace
+
+std::string PanelLabel(const Panel& p) {
+  char buf[160];
+  std::snprintf(buf, sizeof(buf), "%s (%g deg, pitch %g deg)", p.configuration.c_str(),
+                p.surface_angle, p.pitch);
+  return buf;
+}
+
+std::vector<PanelSummary> Summarise(const Envelope& env) {
+  std::vector<PanelSummary> out;
+  for (const Panel& p : env.panels) {
+    PanelSummary s;
+    s.label = PanelLabel(p);
+    const size_t row = RowClosestToZero(p);
+    s.row_vt = p.tangential_velocities.empty() ? 0 : p.tangential_velocities[row];
+    for (size_t j = 0; j < p.tangential_velocities.size(); ++j) {
+      for (size_t i = 0; i < p.normal_velocities.size(); ++i) {
+        const int index = p.cell_at(static_cast<int>(j), static_cast<int>(i));
+        if (index < 0) continue;
+        const CellStats& c = env.cells[static_cast<size_t>(index)];
+        if (c.n == 0) continue;
+        ++s.cells;
+        s.success_area += c.p_hat * CellWidth(p.normal_velocities, i) *
+                          CellWidth(p.tangential_velocities, j);
+        if (c.uncertain()) ++s.uncertain_cells;
+        if (Perches(c)) {
+          ++s.success_cells;
+          if (j == row) {
+            const double vn = p.normal_velocities[i];
+            if (!(vn >= s.min_perch_vn)) s.min_perch_vn = vn;
+            if (!(vn <= s.max_perch_vn)) s.max_perch_vn = vn;
+          }
+        } else if (c.has_failure) {
+          ++s.failure_cells[sim::OutcomeIndex(c.dominant_failure)];
+        }
+      }
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+std::string SummaryText(const Envelope& env) {
+  std::string out = "envelope " + env.sweep_name + (env.complete ? "" : " (incomplete)") + ", " +
+                    std::to_string(env.planned_per_cell) + " samples per cell\n";
+  for (const PanelSummary& s : Summarise(env)) {
+    char buf[512];
+    std::snprintf(buf, sizeof(buf),
+                  "%s\n  success area %.3f (m/s)^2; %d of %d cells perch (p >= 0.5); %d "
+                  "uncertain boundary cells\n  at v_t = %.2f m/s perches from v_n = %s to %s "
+                  "m/s\n  failing cells by dominant mode:",
+                  s.label.c_str(), s.success_area, s.success_cells, s.cells, s.uncertain_cells,
+                  s.row_vt, Speed(s.min_perch_vn).c_str(), Speed(s.max_perch_vn).c_str());
+    out += buf;
+    bool any = false;
+    for (sim::Outcome o : sim::kAllOutcomes) {
+      const int n = s.failure_cells[sim::OutcomeIndex(o)];
+      if (n == 0) continue;
+      out += " " + std::string(sim::OutcomeName(o)) + " " + std::to_string(n);
+      any = true;
+    }
+    out += any ? "\n" : " none\n";
+  }
+  return out;
+}
+
+StatusOr<std::vector<PanelComparison>> Compare(const Envelope& base, const Envelope& next) {
+  std::vector<PanelComparison> rows;
+  const auto base_summary = Summarise(base), next_summary = Summarise(next);
+  for (size_t pn = 0; pn < next.panels.size(); ++pn) {
+    const Panel& np = next.panels[pn];
+    int match = -1;
+    for (size_t pb = 0; pb < base.panels.size(); ++pb) {
+      const Panel& bp = base.panels[pb];
+      if (bp.configuration == np.configuration && bp.surface_angle == np.surface_angle &&
+          bp.pitch == np.pitch) {
+        match = static_cast<int>(pb);
+      }
+    }
+    if (match < 0) {
+      return Status::InvalidArgument("panel " + PanelLabel(np) + " is not in the base envelope");
+    }
+    const Panel& bp = base.panels[static_cast<size_t>(match)];
+    if (bp.normal_velocities != np.normal_velocities ||
+        bp.tangential_velocities != np.tangential_velocities) {
+      return Status::InvalidArgument("panel " + PanelLabel(np) +
+                                     ": the v_n/v_t grids differ; compare sweeps of the same grid");
+    }
+    PanelComparison r;
+    r.label = PanelLabel(np);
+    for (size_t k = 0; k < np.cells.size(); ++k) {
+      if (np.cells[k] < 0 || bp.cells[k] < 0) continue;
+      const bool now = Perches(next.cells[static_cast<size_t>(np.cells[k])]);
+      const bool before = Perches(base.cells[static_cast<size_t>(bp.cells[k])]);
+      r.gained += now && !before;
+      r.lost += before && !now;
+    }
+    const PanelSummary& bs = base_summary[static_cast<size_t>(match)];
+    const PanelSummary& ns = next_summary[pn];
+    r.base_area = bs.success_area;
+    r.new_area = ns.success_area;
+    r.base_min_vn = bs.min_perch_vn;
+    r.new_min_vn = ns.min_perch_vn;
+    r.base_max_vn = bs.max_perch_vn;
+    r.new_max_vn = ns.max_perch_vn;
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+std::string ComparisonText(const std::vector<PanelComparison>& rows) {
+  std::string out;
+  for (const auto& r : rows) {
+    char buf[512];
+    std::snprintf(buf, sizeof(buf),
+                  "%s\n  cells gained %d, lost %d; success area %.3f -> %.3f (m/s)^2\n"
+                  "  minimum perching v_n %s -> %s m/s%s; maximum %s -> %s m/s%s\n",
+                  r.label.c_str(), r.gained, r.lost, r.base_area, r.new_area,
+                  Speed(r.base_min_vn).c_str(), Speed(r.new_min_vn).c_str(),
+                  Delta(r.base_min_vn, r.new_min_vn).c_str(), Speed(r.base_max_vn).c_str(),
+                  Speed(r.new_max_vn).c_str(), Delta(r.base_max_vn, r.new_max_vn).c_str());
+    out += buf;
+  }
+  return out;
+}
+
+}  // namespace perch::envelope

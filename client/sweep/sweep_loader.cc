@@ -1,0 +1,154 @@
+#include "client/sweep/sweep_loader.h"
+
+#include <fstream>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "client/cli/model_loading.h"
+#include "common/config/yaml_proto.h"
+#include "perch/v1/options.pb.h"
+#include "worker/model/paper_parameters.h"
+#include "worker/runner/sweep.h"
+
+namespace perch::cli {
+namespace {
+
+std::string DirectoryOf(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? "." : path.substr(0, slash);
+}
+
+// The YAML node a field path ("uncertainty[1].sd") points at, or the deepest node found.
+YAML::Node NodeAt(const YAML::Node& root, const std::string& path) {
+  YAML::Node node = root;
+  std::stringstream ss(path);
+  std::string part;
+  while (std::getline(ss, part, '.')) {
+    std::string key = part;
+    int index = -1;
+    if (const size_t b = part.find('['); b != std::string::npos) {
+      key = part.substr(0, b);
+      index = std::stoi(part.substr(b + 1));
+    }
+    if (!node.IsMap() || !node[key]) return node;
+    YAML::Node next = node[key];
+    if (index >= 0) {
+      if (!next.IsSequence() || index >= static_cast<int>(next.size())) return next;
+      next = next[index];
+    }
+    node = next;
+  }
+  return node;
+}
+
+std::string Where(const std::string& file, const YAML::Node& node) {
+  std::ostringstream out;
+  out << file;
+  if (node.IsDefined() && node.Mark().line >= 0) {
+    out << ":" << node.Mark().line + 1 << ":" << node.Mark().column + 1;
+  }
+  return out.str();
+}
+
+// Switches an effect on by its user-facing name.
+Status EnableEffect(const std::string& name, perch::v1::Model* model) {
+  perch::v1::Effects* effects = model->mutable_effects();
+  const auto* type = effects->GetDescriptor();
+  std::string known;
+  for (int i = 0; i < type->field_count(); ++i) {
+    const auto* field = type->field(i);
+    const std::string& effect_name =
+        field->message_type()->options().GetExtension(perch::v1::effect_name);
+    if (effect_name == name) {
+      auto* fx = effects->GetReflection()->MutableMessage(effects, field);
+      fx->GetReflection()->SetBool(fx, fx->GetDescriptor()->FindFieldByName("enabled"), true);
+      return Status::Ok();
+    }
+    known += (known.empty() ? "" : ", ") + effect_name;
+  }
+  return Status::InvalidArgument("unknown effect '" + name + "' (known: " + known +
+                                 "; `perch effects` lists them)");
+}
+
+// Resolves `spec`; `root` (may be undefined) is the YAML it came from, for line numbers.
+StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::string& base_dir,
+                                       const std::vector<std::string>& extra_sets,
+                                       const std::string& source, const YAML::Node& root) {
+  auto at = [&](const std::string& path) { return Where(source, NodeAt(root, path)); };
+  if (auto issue = runner::CheckSweep(spec, /*resolved=*/false)) {
+    return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
+  }
+  // The base model: the paper's, the sweep's model file, its effects and overrides.
+  perch::v1::Model base = model::PaperModel();
+  const config::MergeOptions options = ModelMergeOptions();
+  if (!spec.model_file().empty()) {
+    const std::string file = spec.model_file()[0] == '/' ? spec.model_file()
+                                                         : base_dir + "/" + spec.model_file();
+    PERCH_RETURN_IF_ERROR(config::MergeYamlFile(file, &base, options)
+                              .WithContext(at("model_file") + ": model_file"));
+  }
+  for (int i = 0; i < spec.effects_size(); ++i) {
+    PERCH_RETURN_IF_ERROR(EnableEffect(spec.effects(i), &base).WithContext(
+        at("effects[" + std::to_string(i) + "]") + ": effects[" + std::to_string(i) + "]"));
+  }
+  for (int i = 0; i < spec.set_size(); ++i) {
+    PERCH_RETURN_IF_ERROR(config::ApplyOverride(spec.set(i), &base, options)
+                              .WithContext(at("set[" + std::to_string(i) + "]")));
+  }
+  // Configurations: none given means one, the vertical wall (or the swept surface angle).
+  if (spec.configurations_size() == 0) {
+    spec.add_configurations()->set_name(
+        runner::AxisPresent(spec.surface_angle()) ? "sweep" : "vertical");
+  }
+  for (int c = 0; c < spec.configurations_size(); ++c) {
+    auto* cfg = spec.mutable_configurations(c);
+    const std::string path = "configurations[" + std::to_string(c) + "]";
+    perch::v1::Model m = base;
+    if (!cfg->gripper().empty()) {
+      PERCH_RETURN_IF_ERROR(model::ApplyGripperPreset(cfg->gripper(), m.mutable_gripper())
+                                .WithContext(at(path + ".gripper") + ": " + path + ".gripper"));
+    }
+    for (int i = 0; i < cfg->set_size(); ++i) {
+      PERCH_RETURN_IF_ERROR(config::ApplyOverride(cfg->set(i), &m, options)
+                                .WithContext(at(path + ".set[" + std::to_string(i) + "]")));
+    }
+    for (const std::string& set : extra_sets) {
+      PERCH_RETURN_IF_ERROR(config::ApplyOverride(set, &m, options));
+    }
+    PERCH_RETURN_IF_ERROR(config::ValidateRanges(m).WithContext(at(path) + ": " + path));
+    *cfg->mutable_resolved_model() = std::move(m);
+  }
+  if (auto issue = runner::CheckSweep(spec, /*resolved=*/true)) {
+    return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
+  }
+  return spec;
+}
+
+}  // namespace
+
+StatusOr<perch::v1::SweepSpec> ResolveSweep(perch::v1::SweepSpec spec, const std::string& base_dir,
+                                            const std::vector<std::string>& extra_sets,
+                                            const std::string& source) {
+  return Resolve(std::move(spec), base_dir, extra_sets, source, YAML::Node());
+}
+
+StatusOr<perch::v1::SweepSpec> LoadSweep(const std::string& path,
+                                         const std::vector<std::string>& extra_sets) {
+  std::ifstream in(path);
+  if (!in) return Status::NotFound(path + ": cannot open the sweep file (check the path)");
+  YAML::Node root;
+  try {
+    root = YAML::Load(in);
+  } catch (const YAML::Exception& e) {
+    std::ostringstream out;
+    out << path << ":" << e.mark.line + 1 << ":" << e.mark.column + 1
+        << ": not valid YAML: " << e.msg;
+    return Status::InvalidArgument(out.str());
+  }
+  perch::v1::SweepSpec spec;
+  PERCH_RETURN_IF_ERROR(config::MergeYaml(root, &spec, path));
+  return Resolve(std::move(spec), DirectoryOf(path), extra_sets, path, root);
+}
+
+}  // namespace perch::cli

@@ -1,0 +1,64 @@
+// Running a whole sweep in this process with a thread pool (`perch run`).
+//
+// Jobs from the planner are taken by the threads in order; each thread has its own
+// JobRunner (simulator, scratch model); finished jobs are merged into the per-cell table.
+// Since aggregation is exact (aggregate.h) and draws are counter-based (sampler.h), the
+// table is bit-identical for any number of threads and any job size.
+//
+// Thread-safety: RunLocally() is called from one thread; callbacks run on worker threads
+// but never concurrently with each other.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "worker/runner/aggregate.h"
+#include "worker/runner/job_runner.h"
+#include "worker/runner/planner.h"
+
+namespace perch::runner {
+
+struct Progress {
+  uint64_t done = 0;
+  uint64_t total = 0;
+  uint64_t by_outcome[sim::kNumOutcomes] = {};
+  double elapsed_s = 0;
+};
+
+/// Per-sample output in a deterministic order: rows of each job, jobs in plan order.
+class OrderedSampleWriter {
+ public:
+  virtual ~OrderedSampleWriter() = default;
+  /// Called once per job, in plan order, with the job's trajectories in (cell, sample) order.
+  struct Row {
+    uint32_t cell, sample;
+    sim::Scenario scenario;
+    sim::Result result;
+  };
+  virtual void WriteJob(const std::vector<Row>& rows) = 0;
+};
+
+struct LocalRunOptions {
+  int threads = 1;
+  JobSize job_size;
+  const std::atomic<bool>* stop = nullptr;   // set (e.g. by SIGINT) to stop cleanly
+  std::function<void(const Progress&)> on_progress;  // called about every progress_interval_s
+  double progress_interval_s = 0.2;
+  OrderedSampleWriter* samples = nullptr;
+};
+
+struct LocalRunResult {
+  std::vector<CellAggregate> cells;  // per cell of the sweep layout
+  uint64_t done = 0;
+  uint64_t total = 0;
+  bool complete = false;  // every planned trajectory ran
+  double seconds = 0;
+  Progress progress;
+};
+
+LocalRunResult RunLocally(std::shared_ptr<const SweepProgram> program,
+                          const LocalRunOptions& options);
+
+}  // namespace perch::runner
