@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# The main job: set up, build, and simulate the paper's typical perch on a vertical wall
-# (v_n 1.4 m/s, v_t 0.3 m/s), printing the outcome and figures, with a 1 kHz trace in
-# out/trace.csv.
+# The main job: set up, build, and run the vertical-wall landing envelope of Fig. 9 (36 x 21
+# cells x 20 Monte Carlo samples with parameter uncertainty and launcher scatter), embedded
+# in one process; the envelope lands in out/vertical-wall/ (envelope.png is the picture).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 deploy/build.sh
-mkdir -p out
-build/bin/perch simulate --surface vertical --vn 1.4 --vt 0.3 --trace out/trace.csv
-echo "trace: $(pwd)/out/trace.csv"
+build/bin/perch run client/examples/vertical-wall.yaml --out out/vertical-wall
+build/bin/perch envelope out/vertical-wall
+echo "picture: $(pwd)/out/vertical-wall/envelope.png"

@@ -17,8 +17,16 @@ perch_test(convergence_test SOURCES worker/sim/convergence_test.cc LIBS perch_cl
 # Counts heap allocations by interposing malloc: its own executable.
 perch_test(no_allocation_test SOURCES worker/sim/no_allocation_test.cc LIBS perch_cli_lib)
 
+perch_test(sampler_test SOURCES worker/runner/sampler_test.cc LIBS perch_cli_lib)
+perch_test(planner_test SOURCES worker/runner/planner_test.cc LIBS perch_runner)
+perch_test(sweep_test SOURCES worker/runner/sweep_test.cc LIBS perch_cli_lib)
+perch_test(local_run_test SOURCES worker/runner/local_run_test.cc LIBS perch_cli_lib)
+perch_test(sweep_loader_test SOURCES client/sweep/sweep_loader_test.cc LIBS perch_cli_lib)
 perch_test(envelope_test SOURCES client/envelope/envelope_test.cc LIBS perch_envelope)
 perch_test(envelope_plot_test SOURCES client/plot/envelope_plot_test.cc LIBS perch_plot)
 
 add_test(NAME simulate_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/simulate_cli_test.sh $<TARGET_FILE:perch>)
+add_test(NAME run_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
+                 ${CMAKE_SOURCE_DIR})

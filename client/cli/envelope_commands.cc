@@ -1,13 +1,13 @@
 #include "client/cli/envelope_commands.h"
 
+#include <sys/stat.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <memory>
-#include <string>
-
 #include <nlohmann/json.hpp>
-#include <sys/stat.h>
+#include <string>
 
 #include "client/envelope/envelope_io.h"
 #include "client/envelope/outputs.h"
@@ -69,7 +69,7 @@ int RunEnvelope(const EnvelopeOptions& o) {
                    {"cells", s.cells},
                    {"success_cells", s.success_cells},
                    {"uncertain_cells", s.uncertain_cells},
-                   {"success_area", s.success_area},
+                   {"success_area", Num(s.success_area)},
                    {"row_vt", s.row_vt},
                    {"min_perch_vn", Num(s.min_perch_vn)},
                    {"max_perch_vn", Num(s.max_perch_vn)}});
@@ -114,7 +114,8 @@ int RunCompare(const CompareOptions& o) {
   plot::PlotOptions po;
   po.title = next->sweep_name + " vs " + base->sweep_name + " (dashed)";
   po.base = &*base;
-  if (Status st = plot::WriteEnvelopePlots(*next, po, o.out + "/compare.svg", o.out + "/compare.png");
+  if (Status st =
+          plot::WriteEnvelopePlots(*next, po, o.out + "/compare.svg", o.out + "/compare.png");
       !st.ok()) {
     std::fprintf(stderr, "perch compare: %s\n", st.message().c_str());
     return 1;
@@ -127,8 +128,8 @@ int RunCompare(const CompareOptions& o) {
     j["panels"].push_back({{"panel", r.label},
                            {"cells_gained", r.gained},
                            {"cells_lost", r.lost},
-                           {"base_success_area", r.base_area},
-                           {"new_success_area", r.new_area},
+                           {"base_success_area", Num(r.base_area)},
+                           {"new_success_area", Num(r.new_area)},
                            {"base_min_perch_vn", Num(r.base_min_vn)},
                            {"new_min_perch_vn", Num(r.new_min_vn)},
                            {"base_max_perch_vn", Num(r.base_max_vn)},

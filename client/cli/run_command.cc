@@ -1,12 +1,13 @@
 #include "client/cli/run_command.h"
 
+#include <unistd.h>
+
 #include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <memory>
 #include <string>
 #include <thread>
-#include <unistd.h>
 #include <vector>
 
 #include "client/cli/progress.h"
@@ -65,13 +66,12 @@ class SamplesCsv final : public runner::OrderedSampleWriter {
       for (char& ch : msg) {
         if (ch == '"') ch = '\'';
       }
-      std::fprintf(file_, "%u,%u,%s,%.4f,%.6f,%.6f,%.6f,%s,%.7g,%.6g,%.6g,%.6g,\"%s\"\n", r.cell,
-                   r.sample,
-                   program_.spec().configurations(static_cast<int>(cell.configuration)).name().c_str(),
-                   r.scenario.surface_angle_deg, r.scenario.pitch_deg, r.scenario.normal_velocity,
-                   r.scenario.tangential_velocity,
-                   std::string(sim::OutcomeName(r.result.outcome)).c_str(), f.latch_time,
-                   f.peak_rebound_force, f.limit_margin, f.restitution, msg.c_str());
+      std::fprintf(
+          file_, "%u,%u,%s,%.4f,%.6f,%.6f,%.6f,%s,%.7g,%.6g,%.6g,%.6g,\"%s\"\n", r.cell, r.sample,
+          program_.spec().configurations(static_cast<int>(cell.configuration)).name().c_str(),
+          r.scenario.surface_angle_deg, r.scenario.pitch_deg, r.scenario.normal_velocity,
+          r.scenario.tangential_velocity, std::string(sim::OutcomeName(r.result.outcome)).c_str(),
+          f.latch_time, f.peak_rebound_force, f.limit_margin, f.restitution, msg.c_str());
     }
   }
 
@@ -109,8 +109,7 @@ int RunSweep(const RunOptions& o) {
   }
 
   const runner::SweepLayout& layout = (*program)->layout();
-  const int threads =
-      o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   if (!o.quiet) {
     std::fprintf(stderr, "perch run: %s: %s cells x %u samples = %s trajectories on %d thread%s\n",
                  spec->name().c_str(), Grouped(layout.num_cells()).c_str(),
@@ -134,8 +133,7 @@ int RunSweep(const RunOptions& o) {
 
   const envelope::Envelope env = envelope::BuildEnvelope(spec->name(), layout, result.cells);
   const envelope::Provenance prov = envelope::MakeProvenance(*spec, env.complete);
-  if (Status st = envelope::WriteEnvelopeOutputs(o.out_dir, env, prov, *spec, measured);
-      !st.ok()) {
+  if (Status st = envelope::WriteEnvelopeOutputs(o.out_dir, env, prov, *spec, measured); !st.ok()) {
     return fail(1, st);
   }
   std::printf("%s: %s of %s trajectories in %.1f s (%s/s)%s\n", spec->name().c_str(),

@@ -1,9 +1,8 @@
 #include "client/envelope/envelope.h"
 
 #include <algorithm>
-#include <cmath>
-
 #include <boost/math/special_functions/beta.hpp>
+#include <cmath>
 
 namespace perch::envelope {
 namespace {

@@ -23,22 +23,22 @@ inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// Statistics of one cell.
 struct CellStats {
-  int panel = 0;     // index into Envelope::panels
-  int vn_index = 0;  // column in the panel's grid
-  int vt_index = 0;  // row in the panel's grid
-  double normal_velocity = 0;      // m/s (commanded, before launcher scatter)
-  double tangential_velocity = 0;  // m/s
-  uint32_t n = 0;                  // trajectories simulated
-  uint32_t k = 0;                  // successes
-  uint32_t counts[sim::kNumOutcomes] = {};  // indexed by sim::OutcomeIndex
-  double p_hat = kNaN;                      // k / n
+  int panel = 0;                                  // index into Envelope::panels
+  int vn_index = 0;                               // column in the panel's grid
+  int vt_index = 0;                               // row in the panel's grid
+  double normal_velocity = 0;                     // m/s (commanded, before launcher scatter)
+  double tangential_velocity = 0;                 // m/s
+  uint32_t n = 0;                                 // trajectories simulated
+  uint32_t k = 0;                                 // successes
+  uint32_t counts[sim::kNumOutcomes] = {};        // indexed by sim::OutcomeIndex
+  double p_hat = kNaN;                            // k / n
   double wilson_lo = kNaN, wilson_hi = kNaN;      // 95% Wilson score interval
   double jeffreys_lo = kNaN, jeffreys_hi = kNaN;  // 95% Jeffreys (Beta(k+1/2, n-k+1/2))
   bool has_failure = false;
   sim::Outcome dominant_failure = sim::Outcome::kSuccess;  // most frequent non-success
-  double mean_peak_rebound_force = kNaN;  // N, over trajectories that latched
-  double mean_limit_margin = kNaN;        // over trajectories that latched
-  double mean_latch_time = kNaN;          // s, over trajectories that latched
+  double mean_peak_rebound_force = kNaN;                   // N, over trajectories that latched
+  double mean_limit_margin = kNaN;                         // over trajectories that latched
+  double mean_latch_time = kNaN;                           // s, over trajectories that latched
 
   /// The 95% interval straddles 0.5: the cell is on the uncertain boundary.
   bool uncertain() const { return n > 0 && wilson_lo < 0.5 && wilson_hi > 0.5; }
@@ -50,9 +50,9 @@ struct CellStats {
 
 /// One panel: a configuration at one surface angle and pitch, a grid of v_n x v_t cells.
 struct Panel {
-  std::string configuration;  // "vertical", "inverted", ...
-  double surface_angle = 90;  // deg
-  double pitch = 0;           // deg
+  std::string configuration;                  // "vertical", "inverted", ...
+  double surface_angle = 90;                  // deg
+  double pitch = 0;                           // deg
   std::vector<double> normal_velocities;      // grid columns, ascending
   std::vector<double> tangential_velocities;  // grid rows, ascending
   std::vector<int> cells;  // index into Envelope::cells, row-major [vt][vn]; -1 if absent

@@ -1,16 +1,16 @@
 #include "client/envelope/envelope_io.h"
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <google/protobuf/util/json_util.h>
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
-#include <sstream>
-
-#include <google/protobuf/io/coded_stream.h>
-#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
-#include <google/protobuf/util/json_util.h>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "build_info.h"
 
@@ -85,8 +85,8 @@ Provenance MakeProvenance(const perch::v1::SweepSpec& resolved, bool complete) {
     std::snprintf(buf, sizeof(buf),
                   "%s rtol=%g atol_position=%g m atol_angle=%g rad atol_velocity=%g m/s "
                   "atol_rate=%g rad/s",
-                  perch::v1::Solver::Method_Name(s.method()).c_str(), s.rtol(),
-                  s.atol_position(), s.atol_angle(), s.atol_velocity(), s.atol_rate());
+                  perch::v1::Solver::Method_Name(s.method()).c_str(), s.rtol(), s.atol_position(),
+                  s.atol_angle(), s.atol_velocity(), s.atol_rate());
     p.solver = buf;
   }
   return p;
@@ -112,8 +112,8 @@ Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::
   for (const CellStats& c : env.cells) {
     const Panel& p = env.panels[static_cast<size_t>(c.panel)];
     out << p.configuration << "," << Fmt("%.4f", p.surface_angle) << "," << Fmt("%.4f", p.pitch)
-        << "," << Fmt("%.6f", c.normal_velocity) << "," << Fmt("%.6f", c.tangential_velocity)
-        << "," << c.n << "," << c.k;
+        << "," << Fmt("%.6f", c.normal_velocity) << "," << Fmt("%.6f", c.tangential_velocity) << ","
+        << c.n << "," << c.k;
     for (sim::Outcome o : sim::kAllOutcomes) out << "," << c.counts[sim::OutcomeIndex(o)];
     out << "," << Fmt("%.6f", c.p_hat) << "," << Fmt("%.6f", c.wilson_lo) << ","
         << Fmt("%.6f", c.wilson_hi) << "," << Fmt("%.6f", c.jeffreys_lo) << ","
@@ -129,10 +129,14 @@ Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
                          const perch::v1::SweepSpec& resolved, const std::string& path) {
   nlohmann::ordered_json j;
   j["format"] = "perch.envelope.v1";
-  j["provenance"] = {{"sweep_name", prov.sweep_name},   {"perch_version", prov.perch_version},
-                     {"git_commit", prov.git_commit},   {"sundials", prov.sundials},
-                     {"solver", prov.solver},           {"model_hash", prov.model_hash},
-                     {"seed", prov.seed},               {"samples_per_cell", prov.samples_per_cell},
+  j["provenance"] = {{"sweep_name", prov.sweep_name},
+                     {"perch_version", prov.perch_version},
+                     {"git_commit", prov.git_commit},
+                     {"sundials", prov.sundials},
+                     {"solver", prov.solver},
+                     {"model_hash", prov.model_hash},
+                     {"seed", prov.seed},
+                     {"samples_per_cell", prov.samples_per_cell},
                      {"complete", prov.complete}};
   std::string spec_json;
   google::protobuf::util::JsonPrintOptions options;

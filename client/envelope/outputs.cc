@@ -1,8 +1,9 @@
 #include "client/envelope/outputs.h"
 
+#include <sys/stat.h>
+
 #include <cerrno>
 #include <cstring>
-#include <sys/stat.h>
 
 #include "client/plot/envelope_plot.h"
 
@@ -15,7 +16,8 @@ Status MakeDirectories(const std::string& dir) {
       partial = dir.substr(0, i);
       if (partial.empty()) continue;
       if (::mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST) {
-        return Status::IoError(partial + ": cannot create directory (" + std::strerror(errno) + ")");
+        return Status::IoError(partial + ": cannot create directory (" + std::strerror(errno) +
+                               ")");
       }
     }
   }

@@ -7,8 +7,9 @@ namespace perch::envelope {
 namespace {
 
 // Width of grid cell i along an axis (half way to the neighbours; the edge cells mirror).
+// A single-valued axis has no width: the panel then has no area (NaN).
 double CellWidth(const std::vector<double>& v, size_t i) {
-  if (v.size() < 2) return 1.0;
+  if (v.size() < 2) return kNaN;
   const double left = i > 0 ? v[i] - v[i - 1] : v[1] - v[0];
   const double right = i + 1 < v.size() ? v[i + 1] - v[i] : v[i] - v[i - 1];
   return 0.5 * (left + right);
@@ -38,6 +39,13 @@ std::string Delta(double a, double b) {
 
 bool Perches(const CellStats& c) { return c.n > 0 && c.p_hat >= 0.5; }
 
+std::string Area(double a) {
+  if (!std::isfinite(a)) return "n/a (single-valued axis)";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.3f", a);
+  return buf;
+}
+
 }  // namespace
 
 std::string PanelLabel(const Panel& p) {
@@ -61,8 +69,8 @@ std::vector<PanelSummary> Summarise(const Envelope& env) {
         const CellStats& c = env.cells[static_cast<size_t>(index)];
         if (c.n == 0) continue;
         ++s.cells;
-        s.success_area += c.p_hat * CellWidth(p.normal_velocities, i) *
-                          CellWidth(p.tangential_velocities, j);
+        s.success_area +=
+            c.p_hat * CellWidth(p.normal_velocities, i) * CellWidth(p.tangential_velocities, j);
         if (c.uncertain()) ++s.uncertain_cells;
         if (Perches(c)) {
           ++s.success_cells;
@@ -87,11 +95,12 @@ std::string SummaryText(const Envelope& env) {
   for (const PanelSummary& s : Summarise(env)) {
     char buf[512];
     std::snprintf(buf, sizeof(buf),
-                  "%s\n  success area %.3f (m/s)^2; %d of %d cells perch (p >= 0.5); %d "
+                  "%s\n  success area %s (m/s)^2; %d of %d cells perch (p >= 0.5); %d "
                   "uncertain boundary cells\n  at v_t = %.2f m/s perches from v_n = %s to %s "
                   "m/s\n  failing cells by dominant mode:",
-                  s.label.c_str(), s.success_area, s.success_cells, s.cells, s.uncertain_cells,
-                  s.row_vt, Speed(s.min_perch_vn).c_str(), Speed(s.max_perch_vn).c_str());
+                  s.label.c_str(), Area(s.success_area).c_str(), s.success_cells, s.cells,
+                  s.uncertain_cells, s.row_vt, Speed(s.min_perch_vn).c_str(),
+                  Speed(s.max_perch_vn).c_str());
     out += buf;
     bool any = false;
     for (sim::Outcome o : sim::kAllOutcomes) {
@@ -154,12 +163,13 @@ std::string ComparisonText(const std::vector<PanelComparison>& rows) {
   for (const auto& r : rows) {
     char buf[512];
     std::snprintf(buf, sizeof(buf),
-                  "%s\n  cells gained %d, lost %d; success area %.3f -> %.3f (m/s)^2\n"
+                  "%s\n  cells gained %d, lost %d; success area %s -> %s (m/s)^2\n"
                   "  minimum perching v_n %s -> %s m/s%s; maximum %s -> %s m/s%s\n",
-                  r.label.c_str(), r.gained, r.lost, r.base_area, r.new_area,
-                  Speed(r.base_min_vn).c_str(), Speed(r.new_min_vn).c_str(),
-                  Delta(r.base_min_vn, r.new_min_vn).c_str(), Speed(r.base_max_vn).c_str(),
-                  Speed(r.new_max_vn).c_str(), Delta(r.base_max_vn, r.new_max_vn).c_str());
+                  r.label.c_str(), r.gained, r.lost, Area(r.base_area).c_str(),
+                  Area(r.new_area).c_str(), Speed(r.base_min_vn).c_str(),
+                  Speed(r.new_min_vn).c_str(), Delta(r.base_min_vn, r.new_min_vn).c_str(),
+                  Speed(r.base_max_vn).c_str(), Speed(r.new_max_vn).c_str(),
+                  Delta(r.base_max_vn, r.new_max_vn).c_str());
     out += buf;
   }
   return out;

@@ -11,12 +11,12 @@
 namespace perch::envelope {
 
 struct PanelSummary {
-  std::string label;       // "vertical (90 deg, pitch 0 deg)"
-  int cells = 0;           // cells with trajectories
-  int success_cells = 0;   // p_hat >= 0.5
-  int uncertain_cells = 0; // 95% interval straddles 0.5
-  double success_area = 0; // sum of p_hat x cell area, (m/s)^2: the expected perching area
-  double row_vt = 0;       // the v_t row used for the v_n range (closest to 0)
+  std::string label;           // "vertical (90 deg, pitch 0 deg)"
+  int cells = 0;               // cells with trajectories
+  int success_cells = 0;       // p_hat >= 0.5
+  int uncertain_cells = 0;     // 95% interval straddles 0.5
+  double success_area = 0;     // sum of p_hat x cell area, (m/s)^2: the expected perching area
+  double row_vt = 0;           // the v_t row used for the v_n range (closest to 0)
   double min_perch_vn = kNaN;  // smallest / largest v_n with p_hat >= 0.5 on that row
   double max_perch_vn = kNaN;
   int failure_cells[sim::kNumOutcomes] = {};  // cells per dominant failure (p_hat < 0.5)

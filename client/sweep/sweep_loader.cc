@@ -1,9 +1,9 @@
 #include "client/sweep/sweep_loader.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <fstream>
 #include <sstream>
-
-#include <yaml-cpp/yaml.h>
 
 #include "client/cli/model_loading.h"
 #include "common/config/yaml_proto.h"
@@ -83,14 +83,15 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
   perch::v1::Model base = model::PaperModel();
   const config::MergeOptions options = ModelMergeOptions();
   if (!spec.model_file().empty()) {
-    const std::string file = spec.model_file()[0] == '/' ? spec.model_file()
-                                                         : base_dir + "/" + spec.model_file();
-    PERCH_RETURN_IF_ERROR(config::MergeYamlFile(file, &base, options)
-                              .WithContext(at("model_file") + ": model_file"));
+    const std::string file =
+        spec.model_file()[0] == '/' ? spec.model_file() : base_dir + "/" + spec.model_file();
+    PERCH_RETURN_IF_ERROR(
+        config::MergeYamlFile(file, &base, options).WithContext(at("model_file") + ": model_file"));
   }
   for (int i = 0; i < spec.effects_size(); ++i) {
-    PERCH_RETURN_IF_ERROR(EnableEffect(spec.effects(i), &base).WithContext(
-        at("effects[" + std::to_string(i) + "]") + ": effects[" + std::to_string(i) + "]"));
+    PERCH_RETURN_IF_ERROR(EnableEffect(spec.effects(i), &base)
+                              .WithContext(at("effects[" + std::to_string(i) + "]") + ": effects[" +
+                                           std::to_string(i) + "]"));
   }
   for (int i = 0; i < spec.set_size(); ++i) {
     PERCH_RETURN_IF_ERROR(config::ApplyOverride(spec.set(i), &base, options)
@@ -98,8 +99,8 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
   }
   // Configurations: none given means one, the vertical wall (or the swept surface angle).
   if (spec.configurations_size() == 0) {
-    spec.add_configurations()->set_name(
-        runner::AxisPresent(spec.surface_angle()) ? "sweep" : "vertical");
+    spec.add_configurations()->set_name(runner::AxisPresent(spec.surface_angle()) ? "sweep"
+                                                                                  : "vertical");
   }
   for (int c = 0; c < spec.configurations_size(); ++c) {
     auto* cfg = spec.mutable_configurations(c);
@@ -133,22 +134,52 @@ StatusOr<perch::v1::SweepSpec> ResolveSweep(perch::v1::SweepSpec spec, const std
   return Resolve(std::move(spec), base_dir, extra_sets, source, YAML::Node());
 }
 
-StatusOr<perch::v1::SweepSpec> LoadSweep(const std::string& path,
-                                         const std::vector<std::string>& extra_sets) {
+namespace {
+
+// Reads `path` into `spec`, first reading the sweep it `extends` (depth-limited). `root`
+// receives this file's YAML for line numbers; model files resolve relative to `dir`.
+Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* spec,
+                     YAML::Node* root, std::string* dir) {
+  if (depth > 8) return Status::InvalidArgument(path + ": 'extends' nests more than 8 deep");
   std::ifstream in(path);
   if (!in) return Status::NotFound(path + ": cannot open the sweep file (check the path)");
-  YAML::Node root;
+  YAML::Node node;
   try {
-    root = YAML::Load(in);
+    node = YAML::Load(in);
   } catch (const YAML::Exception& e) {
     std::ostringstream out;
     out << path << ":" << e.mark.line + 1 << ":" << e.mark.column + 1
         << ": not valid YAML: " << e.msg;
     return Status::InvalidArgument(out.str());
   }
+  if (node.IsMap() && node["extends"]) {
+    const YAML::Node ext = node["extends"];
+    if (!ext.IsScalar()) {
+      return Status::InvalidArgument(Where(path, ext) + ": extends must be a file name");
+    }
+    const std::string base =
+        ext.Scalar()[0] == '/' ? ext.Scalar() : DirectoryOf(path) + "/" + ext.Scalar();
+    YAML::Node base_root;
+    std::string base_dir;
+    PERCH_RETURN_IF_ERROR(ReadSweepFile(base, depth + 1, spec, &base_root, &base_dir)
+                              .WithContext(Where(path, ext) + ": extends"));
+  }
+  PERCH_RETURN_IF_ERROR(config::MergeYaml(node, spec, path));
+  spec->clear_extends();
+  *root = node;
+  *dir = DirectoryOf(path);
+  return Status::Ok();
+}
+
+}  // namespace
+
+StatusOr<perch::v1::SweepSpec> LoadSweep(const std::string& path,
+                                         const std::vector<std::string>& extra_sets) {
   perch::v1::SweepSpec spec;
-  PERCH_RETURN_IF_ERROR(config::MergeYaml(root, &spec, path));
-  return Resolve(std::move(spec), DirectoryOf(path), extra_sets, path, root);
+  YAML::Node root;
+  std::string dir;
+  PERCH_RETURN_IF_ERROR(ReadSweepFile(path, 0, &spec, &root, &dir));
+  return Resolve(std::move(spec), dir, extra_sets, path, root);
 }
 
 }  // namespace perch::cli

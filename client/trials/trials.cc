@@ -43,9 +43,9 @@ bool ParseNumber(const std::string& text, double* v) {
 
 bool ParseObserved(const std::string& s, Observed* o) {
   static const std::pair<const char*, Observed> kNames[] = {
-      {"success", Observed::kSuccess},         {"no_latch", Observed::kNoLatch},
-      {"jam", Observed::kJam},                 {"pad_failure", Observed::kPadFailure},
-      {"slip", Observed::kSlip},               {"unknown_failure", Observed::kUnknownFailure}};
+      {"success", Observed::kSuccess}, {"no_latch", Observed::kNoLatch},
+      {"jam", Observed::kJam},         {"pad_failure", Observed::kPadFailure},
+      {"slip", Observed::kSlip},       {"unknown_failure", Observed::kUnknownFailure}};
   for (const auto& [name, value] : kNames) {
     if (s == name) {
       *o = value;
@@ -59,12 +59,18 @@ bool ParseObserved(const std::string& s, Observed* o) {
 
 const char* ObservedName(Observed o) {
   switch (o) {
-    case Observed::kSuccess: return "success";
-    case Observed::kNoLatch: return "no_latch";
-    case Observed::kJam: return "jam";
-    case Observed::kPadFailure: return "pad_failure";
-    case Observed::kSlip: return "slip";
-    case Observed::kUnknownFailure: return "unknown_failure";
+    case Observed::kSuccess:
+      return "success";
+    case Observed::kNoLatch:
+      return "no_latch";
+    case Observed::kJam:
+      return "jam";
+    case Observed::kPadFailure:
+      return "pad_failure";
+    case Observed::kSlip:
+      return "slip";
+    case Observed::kUnknownFailure:
+      return "unknown_failure";
   }
   return "?";
 }
@@ -115,7 +121,8 @@ StatusOr<std::vector<Trial>> ReadTrials(const std::string& path) {
     std::string bad;
     if (t.configuration.empty()) bad += " configuration is empty;";
     double fixed_surface = 90, fixed_pitch = 0;
-    const bool built_in = runner::BuiltInConfiguration(t.configuration, &fixed_surface, &fixed_pitch);
+    const bool built_in =
+        runner::BuiltInConfiguration(t.configuration, &fixed_surface, &fixed_pitch);
     t.surface_angle = fixed_surface;
     t.pitch = fixed_pitch;
     if (const std::string s = get("surface_angle_deg"); !s.empty()) {
@@ -123,7 +130,8 @@ StatusOr<std::vector<Trial>> ReadTrials(const std::string& path) {
         bad += " surface_angle_deg '" + s + "' is not in [0, 180];";
       }
     } else if (!built_in && !t.configuration.empty()) {
-      bad += " surface_angle_deg is empty and '" + t.configuration + "' is not a built-in configuration;";
+      bad += " surface_angle_deg is empty and '" + t.configuration +
+             "' is not a built-in configuration;";
     }
     if (const std::string s = get("pitch_deg"); !s.empty()) {
       if (!ParseNumber(s, &t.pitch) || std::fabs(t.pitch) > 80) {
@@ -131,7 +139,8 @@ StatusOr<std::vector<Trial>> ReadTrials(const std::string& path) {
       }
     }
     const std::string vn = get("normal_velocity_m_s"), vt = get("tangential_velocity_m_s");
-    if (!ParseNumber(vn, &t.normal_velocity) || !(t.normal_velocity > 0) || t.normal_velocity > 50) {
+    if (!ParseNumber(vn, &t.normal_velocity) || !(t.normal_velocity > 0) ||
+        t.normal_velocity > 50) {
       bad += " normal_velocity_m_s '" + vn + "' must be a speed towards the surface in (0, 50];";
     }
     if (!ParseNumber(vt, &t.tangential_velocity) || std::fabs(t.tangential_velocity) > 50) {

@@ -17,12 +17,12 @@ enum class Observed { kSuccess, kNoLatch, kJam, kPadFailure, kSlip, kUnknownFail
 const char* ObservedName(Observed o);
 
 struct Trial {
-  int line = 0;               // line in the file (for messages)
-  std::string id;             // trial id ("" if none)
-  std::string configuration;  // e.g. "vertical"
-  double surface_angle = 90;  // deg
-  double pitch = 0;           // deg (commanded)
-  std::string gripper;        // "" = the model's
+  int line = 0;                    // line in the file (for messages)
+  std::string id;                  // trial id ("" if none)
+  std::string configuration;       // e.g. "vertical"
+  double surface_angle = 90;       // deg
+  double pitch = 0;                // deg (commanded)
+  std::string gripper;             // "" = the model's
   double normal_velocity = 0;      // m/s (commanded)
   double tangential_velocity = 0;  // m/s (commanded)
   Observed outcome = Observed::kSuccess;

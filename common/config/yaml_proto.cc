@@ -22,12 +22,15 @@ using google::protobuf::FieldDescriptor;
 using google::protobuf::Message;
 using google::protobuf::Reflection;
 
-// "file:line:col" of a node (yaml-cpp marks are 0-based; editors count from 1).
+// "file:line:col" of a node (yaml-cpp marks are 0-based; editors count from 1). A `--set`
+// argument is one line of the command line: its marks say nothing.
 std::string Where(std::string_view source, const YAML::Node& node) {
   const YAML::Mark mark = node.Mark();
   std::ostringstream out;
   out << source;
-  if (mark.line >= 0) out << ":" << (mark.line + 1) << ":" << (mark.column + 1);
+  if (mark.line >= 0 && source.rfind("--set ", 0) != 0) {
+    out << ":" << (mark.line + 1) << ":" << (mark.column + 1);
+  }
   return out.str();
 }
 

@@ -182,14 +182,6 @@ double PolygonLimitSurface::FractionRate(PadLoad load, PadLoad rate) const {
 }
 
 // ---------------------------------------------------------------------------------------
-perch::v1::LimitSurface LimitSurfaceHolder::DefaultSpec() {
-  perch::v1::LimitSurface spec;
-  spec.set_shape(perch::v1::LimitSurface::SUPERELLIPSE);
-  spec.set_shear_max(1);
-  spec.set_normal_max(1);
-  spec.set_exponent(2);
-  return spec;
-}
 
 namespace {
 std::variant<SuperellipseLimitSurface, PolygonLimitSurface> Build(

@@ -69,6 +69,10 @@ class SuperellipseLimitSurface final : public LimitSurface {
  public:
   /// Throws std::invalid_argument if an axis is not positive or p < 1 (non-convex).
   SuperellipseLimitSurface(double shear_max, double normal_max, double exponent);
+  /// A placeholder (unit circle without its boundary polyline) for default construction.
+  struct Placeholder {};
+  explicit SuperellipseLimitSurface(Placeholder)
+      : inv_shear_max_(1), inv_normal_max_(1), p_(2), is_ellipse_(true) {}
   double LoadFraction(PadLoad load) const override;
   double FractionRate(PadLoad load, PadLoad rate) const override;
 
@@ -105,13 +109,15 @@ class LimitSurfaceHolder {
   /// Builds the surface a LimitSurface message describes; throws std::invalid_argument
   /// naming the field when the description is inconsistent.
   explicit LimitSurfaceHolder(const perch::v1::LimitSurface& spec);
-  LimitSurfaceHolder() : LimitSurfaceHolder(DefaultSpec()) {}
+  /// A cheap placeholder, to be assigned (CompiledModel's default state).
+  LimitSurfaceHolder()
+      : surface_(std::in_place_type<SuperellipseLimitSurface>,
+                 SuperellipseLimitSurface::Placeholder{}) {}
   const LimitSurface& get() const {
     return std::visit([](const auto& s) -> const LimitSurface& { return s; }, surface_);
   }
 
  private:
-  static perch::v1::LimitSurface DefaultSpec();
   std::variant<SuperellipseLimitSurface, PolygonLimitSurface> surface_;
 };
 

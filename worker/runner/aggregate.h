@@ -17,12 +17,12 @@
 namespace perch::runner {
 
 struct CellAggregate {
-  uint32_t n = 0;                              // trajectories
-  uint32_t counts[sim::kNumOutcomes] = {};     // by sim::OutcomeIndex
-  uint32_t latched = 0;                        // trajectories whose latch closed
-  int64_t sum_peak_force = 0;                  // nano-newton, over latched trajectories
-  int64_t sum_margin = 0;                      // nano, over latched trajectories
-  int64_t sum_latch_time = 0;                  // nanoseconds, over latched trajectories
+  uint32_t n = 0;                           // trajectories
+  uint32_t counts[sim::kNumOutcomes] = {};  // by sim::OutcomeIndex
+  uint32_t latched = 0;                     // trajectories whose latch closed
+  int64_t sum_peak_force = 0;               // nano-newton, over latched trajectories
+  int64_t sum_margin = 0;                   // nano, over latched trajectories
+  int64_t sum_latch_time = 0;               // nanoseconds, over latched trajectories
 
   static int64_t Fixed(double v) { return static_cast<int64_t>(std::llround(v * 1e9)); }
 

@@ -25,8 +25,7 @@ StatusOr<std::shared_ptr<const SweepProgram>> SweepProgram::Make(
   return std::shared_ptr<const SweepProgram>(std::move(program));
 }
 
-JobRunner::JobRunner(std::shared_ptr<const SweepProgram> program)
-    : program_(std::move(program)) {}
+JobRunner::JobRunner(std::shared_ptr<const SweepProgram> program) : program_(std::move(program)) {}
 
 sim::Result JobRunner::RunOne(uint32_t cell_index, uint32_t sample, sim::Scenario* scenario) {
   const SweepProgram& p = *program_;
@@ -40,10 +39,10 @@ sim::Result JobRunner::RunOne(uint32_t cell_index, uint32_t sample, sim::Scenari
   scratch_.CopyFrom(p.model(cell.configuration));
   p.sampler().DrawParameters(cell_index, sample, &scratch_);
   try {
-    const model::CompiledModel m = model::Compile(
-        scratch_, p.sampler().touches_limit_surface()
-                      ? nullptr
-                      : &p.compiled(cell.configuration).limit_surface);
+    const model::CompiledModel m =
+        model::Compile(scratch_, p.sampler().touches_limit_surface()
+                                     ? nullptr
+                                     : &p.compiled(cell.configuration).limit_surface);
     return simulator_.Run(m, sc);
   } catch (const std::invalid_argument& e) {
     sim::Result r;

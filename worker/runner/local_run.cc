@@ -13,8 +13,7 @@ using Clock = std::chrono::steady_clock;
 // Collects the rows of one job for the ordered writer.
 class JobRows final : public SampleSink {
  public:
-  void Add(uint32_t cell, uint32_t sample, const sim::Scenario& sc,
-           const sim::Result& r) override {
+  void Add(uint32_t cell, uint32_t sample, const sim::Scenario& sc, const sim::Result& r) override {
     rows.push_back({cell, sample, sc, r});
   }
   std::vector<OrderedSampleWriter::Row> rows;
@@ -64,8 +63,7 @@ LocalRunResult RunLocally(std::shared_ptr<const SweepProgram> program,
       if (done < job.trajectories()) stopped = true;
       if (options.samples) {
         pending_rows[index] = std::move(rows.rows);
-        while (!pending_rows.empty() && pending_rows.begin()->first == next_to_write &&
-               !stopped) {
+        while (!pending_rows.empty() && pending_rows.begin()->first == next_to_write && !stopped) {
           options.samples->WriteJob(pending_rows.begin()->second);
           pending_rows.erase(pending_rows.begin());
           ++next_to_write;

@@ -43,7 +43,7 @@ class OrderedSampleWriter {
 struct LocalRunOptions {
   int threads = 1;
   JobSize job_size;
-  const std::atomic<bool>* stop = nullptr;   // set (e.g. by SIGINT) to stop cleanly
+  const std::atomic<bool>* stop = nullptr;           // set (e.g. by SIGINT) to stop cleanly
   std::function<void(const Progress&)> on_progress;  // called about every progress_interval_s
   double progress_interval_s = 0.2;
   OrderedSampleWriter* samples = nullptr;

@@ -27,8 +27,8 @@ inline uint64_t JobId(uint32_t cell_begin, uint32_t sample_begin) {
 }
 
 struct JobSize {
-  uint32_t cells = 1;     // cells per job
-  uint32_t samples = 0;   // samples per job; 0 = all samples of the cell
+  uint32_t cells = 1;    // cells per job
+  uint32_t samples = 0;  // samples per job; 0 = all samples of the cell
 };
 
 /// Jobs covering cells [0, num_cells) x samples [0, samples_per_cell), cell-major.

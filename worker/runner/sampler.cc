@@ -1,10 +1,10 @@
 #include "worker/runner/sampler.h"
 
-#include <algorithm>
-#include <cmath>
-
 #include <Random123/philox.h>
+
+#include <algorithm>
 #include <boost/math/special_functions/erf.hpp>
+#include <cmath>
 
 namespace perch::runner {
 namespace {
@@ -30,8 +30,7 @@ double TruncatedNormal(double u, double mean, double sd, double lo, double hi) {
 
 }  // namespace
 
-double UniformDraw(uint64_t seed, uint32_t cell, uint32_t sample, uint32_t stream,
-                   uint32_t index) {
+double UniformDraw(uint64_t seed, uint32_t cell, uint32_t sample, uint32_t stream, uint32_t index) {
   using Philox = r123::Philox4x32;
   const Philox::key_type key = {{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32)}};
   const Philox::ctr_type ctr = {{cell, sample, stream, index}};
@@ -73,14 +72,12 @@ sim::Scenario Sampler::DrawScenario(const CellInfo& cell, uint32_t c, uint32_t s
   sc.pitch_deg = cell.pitch;
   if (scatter_.normal_velocity() > 0) {
     sc.normal_velocity =
-        TruncatedNormal(UniformDraw(seed_, c, sample, kStreamNormalVelocity),
-                        cell.normal_velocity, scatter_.normal_velocity(), kMinNormalVelocity,
-                        HUGE_VAL);
+        TruncatedNormal(UniformDraw(seed_, c, sample, kStreamNormalVelocity), cell.normal_velocity,
+                        scatter_.normal_velocity(), kMinNormalVelocity, HUGE_VAL);
   }
   if (scatter_.tangential_velocity() > 0) {
-    sc.tangential_velocity +=
-        scatter_.tangential_velocity() *
-        PhiInverse(UniformDraw(seed_, c, sample, kStreamTangentialVelocity));
+    sc.tangential_velocity += scatter_.tangential_velocity() *
+                              PhiInverse(UniformDraw(seed_, c, sample, kStreamTangentialVelocity));
   }
   if (scatter_.pitch() > 0) {
     sc.pitch_deg = TruncatedNormal(UniformDraw(seed_, c, sample, kStreamPitch), cell.pitch,
@@ -92,7 +89,8 @@ sim::Scenario Sampler::DrawScenario(const CellInfo& cell, uint32_t c, uint32_t s
 void Sampler::DrawParameters(uint32_t c, uint32_t sample, perch::v1::Model* model) const {
   for (size_t i = 0; i < draws_.size(); ++i) {
     const ParameterDraw& p = draws_[i];
-    const double u = UniformDraw(seed_, c, sample, kFirstParameterStream + static_cast<uint32_t>(i));
+    const double u =
+        UniformDraw(seed_, c, sample, kFirstParameterStream + static_cast<uint32_t>(i));
     double v = 0;
     switch (p.dist.kind()) {
       case perch::v1::Distribution::UNIFORM:

@@ -26,15 +26,16 @@ std::optional<SweepIssue> Issue(std::string path, std::string message) {
 }
 
 // Checks an axis; `lo`/`hi` bound its values (inclusive), `positive` excludes lo itself.
-std::optional<SweepIssue> CheckAxis(const Axis& a, const std::string& path, double lo,
-                                    double hi, const char* unit, bool positive) {
+std::optional<SweepIssue> CheckAxis(const Axis& a, const std::string& path, double lo, double hi,
+                                    const char* unit, bool positive) {
   const bool range = a.has_min() || a.has_max() || a.count() != 0;
   if (range && a.values_size() > 0) {
     return Issue(path, "give either min/max/count or values, not both");
   }
   if (range) {
     if (!a.has_min() || !a.has_max() || a.count() < 1) {
-      return Issue(path, "a range needs min, max and count >= 1, e.g. {min: 0.2, max: 3.5, count: 34}");
+      return Issue(path,
+                   "a range needs min, max and count >= 1, e.g. {min: 0.2, max: 3.5, count: 34}");
     }
     if (!(a.min() <= a.max())) return Issue(path, "min must not exceed max");
     if (a.count() == 1 && a.min() != a.max()) {
@@ -60,7 +61,8 @@ std::optional<SweepIssue> CheckDistribution(const Distribution& d, const std::st
   switch (d.kind()) {
     case Distribution::NORMAL:
     case Distribution::TRUNCATED_NORMAL:
-      if (!d.has_mean() || !d.has_sd()) return Issue(path, "a normal distribution needs mean and sd");
+      if (!d.has_mean() || !d.has_sd())
+        return Issue(path, "a normal distribution needs mean and sd");
       if (!(d.sd() > 0)) return Issue(path + ".sd", "sd must be > 0");
       if (!inside(d.mean())) {
         return Issue(path + ".mean", "mean " + Num(d.mean()) + " is outside " + d.parameter() +
@@ -74,12 +76,14 @@ std::optional<SweepIssue> CheckDistribution(const Distribution& d, const std::st
           return Issue(path, "the mean must lie between lower and upper");
         }
         if (!inside(d.lower()) || !inside(d.upper())) {
-          return Issue(path, "lower and upper must lie in " + d.parameter() +
-                                 "'s physical range " + range_text);
+          return Issue(path, "lower and upper must lie in " + d.parameter() + "'s physical range " +
+                                 range_text);
         }
       } else if (d.has_lower() || d.has_upper()) {
-        return Issue(path, "lower/upper belong to truncated_normal or uniform (a normal is "
-                           "truncated to the physical range " + range_text + " anyway)");
+        return Issue(path,
+                     "lower/upper belong to truncated_normal or uniform (a normal is "
+                     "truncated to the physical range " +
+                         range_text + " anyway)");
       }
       break;
     case Distribution::UNIFORM:
@@ -87,8 +91,8 @@ std::optional<SweepIssue> CheckDistribution(const Distribution& d, const std::st
         return Issue(path, "a uniform distribution needs lower < upper");
       }
       if (!inside(d.lower()) || !inside(d.upper())) {
-        return Issue(path, "lower and upper must lie in " + d.parameter() +
-                               "'s physical range " + range_text);
+        return Issue(path, "lower and upper must lie in " + d.parameter() + "'s physical range " +
+                               range_text);
       }
       break;
     case Distribution::LOG_NORMAL:
@@ -101,8 +105,7 @@ std::optional<SweepIssue> CheckDistribution(const Distribution& d, const std::st
       if (!(d.log_sd() > 0)) return Issue(path + ".log_sd", "log_sd must be > 0");
       break;
     default:
-      return Issue(path + ".kind",
-                   "give kind: normal, truncated_normal, uniform or log_normal");
+      return Issue(path + ".kind", "give kind: normal, truncated_normal, uniform or log_normal");
   }
   return std::nullopt;
 }
@@ -202,14 +205,13 @@ std::optional<SweepIssue> CheckSweep(const SweepSpec& s, bool resolved) {
       return i;
     }
   }
-  const uint64_t cells_per_config = AxisValues(s.normal_velocity(), 0).size() *
-                                    AxisValues(s.tangential_velocity(), 0).size() *
-                                    AxisValues(s.pitch(), 0).size() *
-                                    AxisValues(s.surface_angle(), 0).size();
+  const uint64_t cells_per_config =
+      AxisValues(s.normal_velocity(), 0).size() * AxisValues(s.tangential_velocity(), 0).size() *
+      AxisValues(s.pitch(), 0).size() * AxisValues(s.surface_angle(), 0).size();
   const uint64_t cells = cells_per_config * std::max(1, s.configurations_size());
   if (cells > (1u << 30) || cells * static_cast<uint64_t>(s.samples_per_cell()) > (1ull << 40)) {
-    return Issue("samples_per_cell", "the sweep is too large (" + std::to_string(cells) +
-                                         " cells); split it");
+    return Issue("samples_per_cell",
+                 "the sweep is too large (" + std::to_string(cells) + " cells); split it");
   }
   return std::nullopt;
 }

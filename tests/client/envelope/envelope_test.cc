@@ -1,8 +1,8 @@
 #include "client/envelope/envelope.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace perch::envelope {
 namespace {

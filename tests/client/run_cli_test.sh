@@ -1,0 +1,162 @@
+#!/usr/bin/env bash
+# `perch run`, `perch envelope`, `perch compare` end to end, on real files and a real
+# process: byte-identical envelopes for any threads and job size, tidy CSV, per-sample rows,
+# measured overlays, bad input refused before any work, Ctrl-C keeps what is done, and the
+# Fig. 11 design directions on the written outputs.
+# Usage: run_cli_test.sh PATH/TO/perch SOURCE_DIR
+set -u
+perch=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+fail() { echo "FAIL $*"; fails=$((fails+1)); }
+ok() { echo "ok   $*"; }
+
+# A smaller copy of the main job's sweep (same model, uncertainty and scatter).
+cat >"$tmp/small.yaml" <<YAML
+extends: $src/client/examples/vertical-wall.yaml
+name: small
+samples_per_cell: 8
+normal_velocity: {min: 0.2, max: 3.6, count: 18}
+tangential_velocity: {min: 0.0, max: 1.0, count: 6}
+YAML
+
+# --- byte-identical envelope.csv: 1 and 2 threads, three job sizes ---------------------
+"$perch" run "$tmp/small.yaml" --out "$tmp/ref" --threads 1 --quiet >/dev/null || fail "reference run"
+for args in "--threads 2" "--threads 2 --cells-per-job 5 --samples-per-job 3" \
+            "--threads 1 --cells-per-job 13 --samples-per-job 1" "--threads 2 --cells-per-job 40"; do
+  "$perch" run "$tmp/small.yaml" --out "$tmp/run" $args --quiet >/dev/null || fail "run $args"
+  if cmp -s "$tmp/ref/envelope.csv" "$tmp/run/envelope.csv" && cmp -s "$tmp/ref/envelope.json" "$tmp/run/envelope.json"; then
+    ok "identical envelope with $args"
+  else
+    fail "envelope differs with $args"; diff "$tmp/ref/envelope.csv" "$tmp/run/envelope.csv" | head -5
+  fi
+done
+
+# --- the outputs ------------------------------------------------------------------------
+python3 - "$tmp/ref" <<'PY' || fail "outputs"
+import csv, json, sys
+d = sys.argv[1]
+rows = [r for r in csv.DictReader(l for l in open(d + "/envelope.csv") if not l.startswith("#"))]
+assert len(rows) == 18 * 6, len(rows)
+for col in ["configuration", "normal_velocity_m_s", "tangential_velocity_m_s", "n", "k",
+            "success", "no_latch", "jam", "pad_failure", "slip", "solver_error", "p_hat",
+            "wilson_lo", "wilson_hi", "jeffreys_lo", "jeffreys_hi", "dominant_failure",
+            "uncertain_boundary", "mean_peak_rebound_force_n", "mean_limit_margin"]:
+    assert col in rows[0], col
+for r in rows:
+    n = int(r["n"]); assert n == 8
+    assert sum(int(r[o]) for o in ["success","no_latch","jam","pad_failure","slip","solver_error"]) == n
+    assert float(r["wilson_lo"]) <= float(r["p_hat"]) <= float(r["wilson_hi"])
+head = [l for l in open(d + "/envelope.csv") if l.startswith("#")]
+for key in ["perch_version", "git_commit", "model_hash", "seed: 2014", "sundials", "solver", "complete: true"]:
+    assert any(key in l for l in head), key
+j = json.load(open(d + "/envelope.json"))
+assert j["provenance"]["complete"] is True and len(j["cells"]) == 108
+assert j["sweep"]["configurations"][0]["resolved_model"]["body"]["mass"] == 0.12
+assert open(d + "/envelope.png", "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+assert b"<svg" in open(d + "/envelope.svg", "rb").read(4096)
+PY
+[ "$fails" = 0 ] && ok "csv/json/svg/png outputs"
+
+"$perch" envelope "$tmp/ref" >"$tmp/summary.txt" || fail "perch envelope"
+grep -q "perches from v_n = " "$tmp/summary.txt" && grep -q "uncertain boundary cells" "$tmp/summary.txt" \
+  && ok "envelope summary" || { fail "summary"; cat "$tmp/summary.txt"; }
+
+# --- progress: a bar on a terminal, log lines otherwise ------------------------------------
+"$perch" run "$tmp/small.yaml" --out "$tmp/p" 2>"$tmp/plain.err" >/dev/null
+grep -q "^progress: 864/864 traj, .*/s, ETA 0:00; success" "$tmp/plain.err" && ! grep -q $'\r' "$tmp/plain.err" \
+  && ok "log lines without a terminal" || { fail "plain progress"; cat "$tmp/plain.err"; }
+script -qec "$perch run $tmp/small.yaml --out $tmp/p" /dev/null >"$tmp/tty.out" 2>&1
+grep -q $'\r.*\[########################\] 100% 864/864 traj' "$tmp/tty.out" \
+  && ok "progress bar on a terminal" || { fail "tty progress"; cat -v "$tmp/tty.out" | head -5; }
+
+# --- per-sample rows, deterministic --------------------------------------------------------
+"$perch" run "$tmp/small.yaml" --out "$tmp/s1" --threads 1 --samples --quiet >/dev/null
+"$perch" run "$tmp/small.yaml" --out "$tmp/s2" --threads 2 --samples --cells-per-job 7 --quiet >/dev/null
+rows=$(($(wc -l <"$tmp/s1/samples.csv") - 1))
+[ "$rows" = $((108 * 8)) ] && cmp -s "$tmp/s1/samples.csv" "$tmp/s2/samples.csv" \
+  && ok "samples.csv: $rows rows, identical for 1 and 2 threads" || fail "samples.csv ($rows rows)"
+
+# --- measured overlay ---------------------------------------------------------------------
+cat >"$tmp/trials.csv" <<CSV
+trial,configuration,normal_velocity_m_s,tangential_velocity_m_s,outcome
+1,vertical,1.4,0.3,success
+2,vertical,1.4,0.3,success
+3,vertical,2.8,0.3,pad_failure
+CSV
+"$perch" run "$tmp/small.yaml" --out "$tmp/m" --measured "$tmp/trials.csv" --quiet >/dev/null \
+  && [ -s "$tmp/m/envelope.png" ] && ok "measured overlay" || fail "measured overlay"
+printf 'trial,configuration,normal_velocity_m_s,tangential_velocity_m_s,outcome\n1,vertical,-1,0,success\n2,vertical,1,0,bounced\n' >"$tmp/bad-trials.csv"
+"$perch" run "$tmp/small.yaml" --out "$tmp/never" --measured "$tmp/bad-trials.csv" --quiet 2>"$tmp/err"
+rc=$?
+if [ "$rc" = 2 ] && grep -q "bad-trials.csv:2:.*normal_velocity_m_s '-1'" "$tmp/err" && grep -q "bad-trials.csv:3:.*outcome 'bounced'" "$tmp/err" && [ ! -e "$tmp/never" ]; then
+  ok "bad trials refused before any work"
+else
+  fail "bad trials (rc $rc)"; cat "$tmp/err"
+fi
+
+# --- bad sweep: exit 2, file:line, nothing written ------------------------------------------
+printf 'samples_per_cell: 4\nnormal_velocity: {min: 0.5, max: 2, count: 4}\nuncertainty:\n  - {parameter: foam.normal_damping, kind: uniform, lower: 3, upper: 1}\n' >"$tmp/bad.yaml"
+"$perch" run "$tmp/bad.yaml" --out "$tmp/never" 2>"$tmp/err"
+rc=$?
+if [ "$rc" = 2 ] && grep -q "bad.yaml:4:5: uncertainty\[0\]: a uniform distribution needs lower < upper" "$tmp/err" && [ ! -e "$tmp/never" ]; then
+  ok "bad sweep refused with file:line"
+else
+  fail "bad sweep (rc $rc)"; cat "$tmp/err"
+fi
+
+# --- Ctrl-C: stops cleanly, keeps what is done ------------------------------------------------
+cat >"$tmp/big.yaml" <<YAML
+extends: $src/client/examples/vertical-wall.yaml
+name: big
+samples_per_cell: 2000
+YAML
+"$perch" run "$tmp/big.yaml" --out "$tmp/int" --threads 2 >"$tmp/int.out" 2>"$tmp/int.err" &
+pid=$!
+sleep 2
+kill -INT "$pid"
+wait "$pid"
+rc=$?
+python3 - "$tmp/int" <<'PY' && [ "$rc" = 130 ] && ok "SIGINT: exit 130, partial envelope kept" || { fail "SIGINT (rc $rc)"; tail -3 "$tmp/int.err"; }
+import json, sys
+j = json.load(open(sys.argv[1] + "/envelope.json"))
+done = sum(c["n"] for c in j["cells"])
+assert j["provenance"]["complete"] is False, "marked complete"
+assert 0 < done < 756 * 2000, done
+assert all(sum(c["counts"].values()) == c["n"] for c in j["cells"])
+PY
+
+# --- Fig. 11 directions on the outputs ------------------------------------------------------
+for variant in fig11-2x-normal-damping fig11-4x-tangential-damping fig11-soft-rebound-no-foam-damping; do
+  cat >"$tmp/$variant.yaml" <<YAML
+extends: $src/client/examples/$variant.yaml
+samples_per_cell: 8
+normal_velocity: {min: 0.2, max: 3.6, count: 18}
+tangential_velocity: {min: 0.0, max: 1.0, count: 6}
+YAML
+  "$perch" run "$tmp/$variant.yaml" --out "$tmp/$variant" --quiet >/dev/null || fail "run $variant"
+  "$perch" compare "$tmp/ref" "$tmp/$variant" --out "$tmp/cmp-$variant" >/dev/null || fail "compare $variant"
+done
+python3 - "$tmp" <<'PY' && ok "Fig. 11 directions" || fail "Fig. 11 directions"
+import json, sys
+d = sys.argv[1]
+def panel(v): return json.load(open(f"{d}/cmp-{v}/compare.json"))["panels"][0]
+for v in ["fig11-2x-normal-damping", "fig11-4x-tangential-damping", "fig11-soft-rebound-no-foam-damping"]:
+    p = panel(v)
+    # Every design enlarges the expected perching area; 4x tangential damping only
+    # slightly in this model (ASSUMPTIONS.md, "Fig. 11"), so cells are only required not to
+    # be lost on balance there.
+    assert p["new_success_area"] > p["base_success_area"], v
+    assert p["cells_gained"] >= p["cells_lost"], v
+    if v != "fig11-4x-tangential-damping":
+        assert p["cells_gained"] > p["cells_lost"], v
+soft = panel("fig11-soft-rebound-no-foam-damping")
+assert soft["new_min_perch_vn"] < soft["base_min_perch_vn"]
+two = panel("fig11-2x-normal-damping")
+assert two["new_max_perch_vn"] > two["base_max_perch_vn"]
+PY
+for v in fig11-2x-normal-damping; do [ -s "$tmp/cmp-$v/compare.png" ] || fail "compare.png"; done
+
+[ "$fails" = 0 ] && echo "all passed" || { echo "$fails failed"; exit 1; }

@@ -1,0 +1,102 @@
+#include "client/sweep/sweep_loader.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+
+namespace perch::cli {
+namespace {
+
+std::string Write(const std::string& name, const std::string& text) {
+  const std::string path = testing::TempDir() + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+const char* kGood =
+    "name: t\n"
+    "seed: 3\n"
+    "samples_per_cell: 4\n"
+    "configurations: [vertical, inverted]\n"
+    "normal_velocity: {min: 0.5, max: 2.0, count: 4}\n"
+    "tangential_velocity: {values: [0, 0.3]}\n"
+    "uncertainty:\n"
+    "  - {parameter: wall.normal_damping, kind: normal, mean: 27, sd: 3}\n";
+
+TEST(SweepLoaderTest, ResolvesConfigurationsIntoCompleteModels) {
+  auto spec = LoadSweep(Write("good.yaml", kGood), {"foam.normal_damping=3.0"});
+  ASSERT_TRUE(spec.ok()) << spec.status().message();
+  ASSERT_EQ(spec->configurations_size(), 2);
+  EXPECT_EQ(spec->configurations(1).name(), "inverted");
+  EXPECT_DOUBLE_EQ(spec->configurations(0).resolved_model().foam().normal_damping(), 3.0);
+  EXPECT_DOUBLE_EQ(spec->configurations(1).resolved_model().body().mass(), 0.12);
+}
+
+TEST(SweepLoaderTest, ErrorsNameFileLineAndFix) {
+  struct Case {
+    const char* yaml;
+    const char* expect;
+  } cases[] = {
+      {"samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\nseeed: 3\n",
+       ":3:1: unknown key 'seeed'; did you mean 'seed'?"},
+      {"samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\n"
+       "uncertainty:\n  - {parameter: wall.normal_damping, kind: normal, mean: 27}\n",
+       ":4:5: uncertainty[0]: a normal distribution needs mean and sd"},
+      {"samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\n"
+       "uncertainty:\n  - {parameter: wall.dampin, kind: normal, mean: 27, sd: 1}\n",
+       ":4:17: uncertainty[0].parameter: unknown parameter 'wall.dampin'"},
+      {"samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\n"
+       "configurations: [vertical, ceiling-ish]\n",
+       ":3:28: configurations[1]: unknown configuration 'ceiling-ish'"},
+      {"samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\neffects: [pad_slp]\n",
+       ":3:11: effects[0]: unknown effect 'pad_slp' (known: pad_slip"},
+      {"samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\n"
+       "set: [rebound.stiffness=-1]\n",
+       ":3:7: --set rebound.stiffness=-1: rebound.stiffness = -1 is outside its physical range"},
+      {"samples_per_cell: 0\nnormal_velocity: {min: 1, max: 2, count: 2}\n",
+       ":1:19: samples_per_cell = 0 is outside its physical range [1, 1e+07]"},
+      {"samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\nmodel_file: nope.yaml\n",
+       "nope.yaml: cannot open file"},
+      {"samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: [2]}\n",
+       ":2:42: normal_velocity.count must be a single value"},
+  };
+  int i = 0;
+  for (const auto& c : cases) {
+    const std::string path = Write("bad" + std::to_string(i++) + ".yaml", c.yaml);
+    auto spec = LoadSweep(path);
+    ASSERT_FALSE(spec.ok()) << c.yaml;
+    EXPECT_NE(spec.status().message().find(c.expect), std::string::npos)
+        << "got: " << spec.status().message() << "\nwant: " << c.expect;
+    EXPECT_EQ(spec.status().message().rfind(path, 0), 0u) << spec.status().message();
+  }
+}
+
+TEST(SweepLoaderTest, ModelFileIsRelativeToTheSweepAndExtendsInherits) {
+  Write("gear.yaml", "rebound:\n  stiffness: 60\n");
+  Write("base.yaml", std::string(kGood) + "model_file: gear.yaml\n");
+  const std::string child = Write("child.yaml",
+                                  "extends: base.yaml\nname: child\nset: [foam.enabled=false]\n"
+                                  "configurations: [vertical]\n");
+  auto spec = LoadSweep(child);
+  ASSERT_TRUE(spec.ok()) << spec.status().message();
+  EXPECT_EQ(spec->name(), "child");
+  EXPECT_EQ(spec->samples_per_cell(), 4);     // inherited
+  ASSERT_EQ(spec->configurations_size(), 1);  // lists given in the child replace the base's
+  const auto& m = spec->configurations(0).resolved_model();
+  EXPECT_DOUBLE_EQ(m.rebound().stiffness(), 60);  // the base's model file
+  EXPECT_FALSE(m.foam().enabled());               // the child's override
+  EXPECT_EQ(spec->uncertainty_size(), 1);
+}
+
+TEST(SweepLoaderTest, ShippedExamplesLoad) {
+  for (const char* name :
+       {"vertical-wall", "fig9-configurations", "fig11-2x-normal-damping",
+        "fig11-4x-tangential-damping", "fig11-soft-rebound-no-foam-damping", "microspine-trial"}) {
+    auto spec = LoadSweep(std::string(PERCH_SOURCE_DIR) + "/client/examples/" + name + ".yaml");
+    EXPECT_TRUE(spec.ok()) << name << ": " << spec.status().message();
+  }
+}
+
+}  // namespace
+}  // namespace perch::cli
