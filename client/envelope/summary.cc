@@ -106,7 +106,7 @@ std::string SummaryText(const Envelope& env) {
     for (sim::Outcome o : sim::kAllOutcomes) {
       const int n = s.failure_cells[sim::OutcomeIndex(o)];
       if (n == 0) continue;
-      out += " " + std::string(sim::OutcomeName(o)) + " " + std::to_string(n);
+      out.append(" ").append(sim::OutcomeName(o)).append(" ").append(std::to_string(n));
       any = true;
     }
     out += any ? "\n" : " none\n";

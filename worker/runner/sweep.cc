@@ -57,7 +57,8 @@ std::optional<SweepIssue> CheckDistribution(const Distribution& d, const std::st
   const config::FieldRange range = config::RangeOf(field->fields.back());
   const std::string unit = range.unit.empty() || range.unit == "1" ? "" : " " + range.unit;
   auto inside = [&](double v) { return v >= range.min && v <= range.max; };
-  const std::string range_text = "[" + Num(range.min) + ", " + Num(range.max) + "]" + unit;
+  std::string range_text = "[";  // (built by appends: GCC 12 warns on "lit" + string here)
+  range_text.append(Num(range.min)).append(", ").append(Num(range.max)).append("]").append(unit);
   switch (d.kind()) {
     case Distribution::NORMAL:
     case Distribution::TRUNCATED_NORMAL:
