@@ -128,6 +128,26 @@ assert 0 < done < 756 * 2000, done
 assert all(sum(c["counts"].values()) == c["n"] for c in j["cells"])
 PY
 
+# --- memory stays bounded: 10x the samples, same footprint ---------------------------------
+# Cheap trajectories (the truss jams at touchdown) so 10^6 of them take seconds.
+for n in 100 1000; do
+  cat >"$tmp/mem$n.yaml" <<YAML
+name: mem
+seed: 1
+samples_per_cell: $n
+normal_velocity: {values: [0.3]}
+tangential_velocity: {min: 1.0, max: 1.2, count: 1000}
+scatter: {normal_velocity: 0.01}
+YAML
+  /usr/bin/time -f "%M" -o "$tmp/rss$n" "$perch" run "$tmp/mem$n.yaml" --out "$tmp/mem$n" --quiet >/dev/null || fail "memory run $n"
+done
+rss100=$(tail -1 "$tmp/rss100"); rss1000=$(tail -1 "$tmp/rss1000")
+if [ $((rss1000 - rss100)) -lt 8000 ]; then
+  ok "memory bounded: 10^5 trajectories ${rss100} kB, 10^6 ${rss1000} kB max RSS"
+else
+  fail "memory grows: ${rss100} kB -> ${rss1000} kB"
+fi
+
 # --- Fig. 11 directions on the outputs ------------------------------------------------------
 for variant in fig11-2x-normal-damping fig11-4x-tangential-damping fig11-soft-rebound-no-foam-damping; do
   cat >"$tmp/$variant.yaml" <<YAML

@@ -42,6 +42,7 @@ std::optional<SweepIssue> CheckAxis(const Axis& a, const std::string& path, doub
       return Issue(path + ".count", "count 1 takes one value: set min equal to max, or count >= 2");
     }
   }
+  if (!AxisPresent(a)) return std::nullopt;
   for (double v : AxisValues(a, 0)) {
     if (!std::isfinite(v) || v < lo || v > hi || (positive && v <= lo)) {
       return Issue(path, "value " + Num(v) + " is outside " + (positive ? "(" : "[") + Num(lo) +
@@ -150,10 +151,6 @@ std::optional<SweepIssue> CheckSweep(const SweepSpec& s, bool resolved) {
   if (s.samples_per_cell() < 1) {
     return Issue("samples_per_cell", "give samples_per_cell >= 1 (trajectories per cell)");
   }
-  if (!AxisPresent(s.normal_velocity())) {
-    return Issue("normal_velocity",
-                 "a sweep needs normal_velocity, e.g. {min: 0.2, max: 3.5, count: 34}");
-  }
   if (auto i = CheckAxis(s.normal_velocity(), "normal_velocity", 0, 50, "m/s", true)) return i;
   if (auto i = CheckAxis(s.tangential_velocity(), "tangential_velocity", -50, 50, "m/s", false)) {
     return i;
@@ -223,7 +220,7 @@ StatusOr<SweepLayout> SweepLayout::Build(const SweepSpec& s) {
   }
   SweepLayout layout;
   layout.samples_per_cell_ = static_cast<uint32_t>(s.samples_per_cell());
-  layout.vn_ = AxisValues(s.normal_velocity(), 0);
+  layout.vn_ = AxisValues(s.normal_velocity(), kDefaultNormalVelocity);
   layout.vt_ = AxisValues(s.tangential_velocity(), 0);
   const std::vector<double> surfaces = AxisValues(s.surface_angle(), 90);
   const std::vector<double> pitches = AxisValues(s.pitch(), 0);

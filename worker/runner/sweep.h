@@ -45,6 +45,10 @@ struct SweepIssue {
   std::string message;
 };
 
+/// Axes a sweep leaves out take one value: v_n the paper's typical 1.4 m/s, v_t 0, pitch 0,
+/// surface 90 deg (a vertical wall) unless a configuration fixes them.
+inline constexpr double kDefaultNormalVelocity = 1.4;
+
 /// The values an axis takes; `fallback` when the axis is absent.
 std::vector<double> AxisValues(const perch::v1::Axis& axis, double fallback);
 /// True when the axis gives a range or a list.

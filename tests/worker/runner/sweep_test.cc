@@ -40,8 +40,8 @@ TEST(SweepTest, RejectsBadAxesConfigurationsAndDistributions) {
   s.set_samples_per_cell(0);
   EXPECT_EQ(IssuePath(s).rfind("samples_per_cell", 0), 0u);
   s = Minimal();
-  s.clear_normal_velocity();
-  EXPECT_EQ(IssuePath(s).rfind("normal_velocity: a sweep needs", 0), 0u);
+  s.clear_normal_velocity();  // any subset of axes: v_n defaults to 1.4 m/s
+  EXPECT_EQ(IssuePath(s), "");
   s = Minimal();
   s.mutable_normal_velocity()->set_min(-1);
   EXPECT_NE(IssuePath(s).find("outside (0, 50] m/s"), std::string::npos);
