@@ -22,6 +22,7 @@ add_library(perch_cli_lib STATIC
   cli/model_loading.cc
   cli/progress.cc
   cli/run_command.cc
+  cli/service_commands.cc
   cli/simulate_command.cc
   cli/trace_csv.cc
   envelope/outputs.cc
@@ -29,7 +30,7 @@ add_library(perch_cli_lib STATIC
 )
 target_include_directories(perch_cli_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_cli_lib PUBLIC perch_sim perch_runner perch_envelope perch_plot
-                      perch_common CLI11::CLI11 nlohmann_json::nlohmann_json)
+                      perch_common perch_service_client CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 add_executable(perch cli/main.cc)
 target_link_libraries(perch PRIVATE perch_cli_lib)

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "client/cli/service_commands.h"
 #include "client/envelope/envelope_io.h"
 #include "client/envelope/outputs.h"
 #include "client/envelope/summary.h"
@@ -26,18 +27,17 @@ bool IsDirectory(const std::string& path) {
 nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 struct EnvelopeOptions {
-  std::string source;  // an output directory of `perch run`
+  std::string source;  // an output directory of `perch run`, or a sweep id
+  std::string out;     // for a sweep id: where to write the envelope files
   std::string measured;
   bool json = false;
+  ServiceFlags flags;
 };
 
 int RunEnvelope(const EnvelopeOptions& o) {
   if (!IsDirectory(o.source)) {
-    std::fprintf(stderr,
-                 "perch envelope: '%s' is not a directory; give the --out directory of `perch "
-                 "run` (sweep ids of a running coordinator are the distributed service's)\n",
-                 o.source.c_str());
-    return 2;
+    // Not a directory: a sweep id of the distributed service.
+    return FetchEnvelope(o.flags, o.source, o.out, o.measured);
   }
   envelope::Provenance prov;
   perch::v1::SweepSpec spec;
@@ -147,8 +147,14 @@ int RunCompare(const CompareOptions& o) {
 
 void AddEnvelopeCommand(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<EnvelopeOptions>();
-  CLI::App* cmd = app.add_subcommand("envelope", "Summarise an envelope written by `perch run`");
-  cmd->add_option("dir", o->source, "output directory of `perch run`")->required();
+  CLI::App* cmd = app.add_subcommand(
+      "envelope",
+      "Summarise an envelope: a directory written by `perch run`, or a sweep id (with --out, "
+      "write its envelope files as `perch run` does, partial while it runs)");
+  cmd->add_option("source", o->source, "output directory of `perch run`, or a sweep id")
+      ->required();
+  cmd->add_option("--out", o->out, "for a sweep id: output directory");
+  AddServiceFlags(cmd, &o->flags);
   cmd->add_option("--measured", o->measured,
                   "measured trials CSV: also draw envelope-measured.{svg,png} with k/n markers");
   cmd->add_flag("--json", o->json, "print the summary as JSON");

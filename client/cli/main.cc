@@ -6,6 +6,7 @@
 #include "build_info.h"
 #include "client/cli/envelope_commands.h"
 #include "client/cli/run_command.h"
+#include "client/cli/service_commands.h"
 #include "client/cli/simulate_command.h"
 
 int main(int argc, char** argv) {
@@ -19,6 +20,11 @@ int main(int argc, char** argv) {
   perch::cli::AddRunCommand(app, &exit_code);
   perch::cli::AddEnvelopeCommand(app, &exit_code);
   perch::cli::AddCompareCommand(app, &exit_code);
+  perch::cli::AddSubmitCommand(app, &exit_code);
+  perch::cli::AddStatusCommand(app, &exit_code);
+  perch::cli::AddWatchCommand(app, &exit_code);
+  perch::cli::AddCancelCommand(app, &exit_code);
+  perch::cli::AddWorkersCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

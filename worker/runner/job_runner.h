@@ -56,6 +56,10 @@ class JobRunner {
  public:
   explicit JobRunner(std::shared_ptr<const SweepProgram> program);
 
+  /// Switches to another sweep, keeping the simulator (its integrator memory).
+  void SetProgram(std::shared_ptr<const SweepProgram> program) { program_ = std::move(program); }
+  const SweepProgram* program() const { return program_.get(); }
+
   /// Trajectory (cell, sample): draws its conditions and parameters, simulates it.
   /// Parameters that make the model inconsistent give a solver_error result.
   sim::Result RunOne(uint32_t cell, uint32_t sample, sim::Scenario* scenario = nullptr);

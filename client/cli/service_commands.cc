@@ -1,0 +1,289 @@
+#include "client/cli/service_commands.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <thread>
+
+#include "client/cli/progress.h"
+#include "client/envelope/build_envelope.h"
+#include "client/envelope/outputs.h"
+#include "client/envelope/summary.h"
+#include "client/sweep/sweep_loader.h"
+#include "client/trials/trials.h"
+#include "service/client/service_client.h"
+#include "service/store/store.h"
+
+namespace perch::cli {
+namespace {
+
+StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f) {
+  auto config = service::LoadDdsConfig(f.dds_config);
+  if (!config.ok()) return config.status();
+  service::ClientOptions o;
+  o.domain = service::ResolveDomain(f.domain);
+  o.config_xml = *config;
+  o.reply_timeout_ms = f.timeout_s * 1000;
+  o.connect_timeout_ms = std::min(o.reply_timeout_ms, 8000);
+  return service::ServiceClient::Connect(o);
+}
+
+int Fail(const char* command, const Status& st, int code) {
+  std::fprintf(stderr, "perch %s: %s\n", command, st.message().c_str());
+  return code;
+}
+
+runner::Progress ToProgress(const perch::v1::SweepStatus& s) {
+  runner::Progress p;
+  p.done = s.trajectories_done();
+  p.total = s.trajectories_total();
+  for (int i = 0; i < s.by_outcome_size() && i < sim::kNumOutcomes; ++i) {
+    p.by_outcome[i] = s.by_outcome(i);
+  }
+  p.elapsed_s = s.elapsed_s();
+  return p;
+}
+
+std::string UserName() {
+  const char* user = std::getenv("USER");
+  char host[128] = {};
+  gethostname(host, sizeof(host) - 1);
+  return std::string(user ? user : "user") + "@" + host;
+}
+
+}  // namespace
+
+void AddServiceFlags(CLI::App* cmd, ServiceFlags* f) {
+  cmd->add_option("--dds-config", f->dds_config,
+                  "Cyclone DDS configuration (default: $PERCH_DDS_CONFIG or loopback)");
+  cmd->add_option("--domain", f->domain, "DDS domain id (default: $PERCH_DDS_DOMAIN or 0)");
+  cmd->add_option("--timeout", f->timeout_s, "seconds to wait for the coordinator")
+      ->capture_default_str();
+}
+
+void AddSubmitCommand(CLI::App& app, int* exit_code) {
+  struct Options {
+    ServiceFlags flags;
+    std::string sweep;
+    std::vector<std::string> sets;
+    uint32_t cells_per_job = 0, samples_per_job = 0;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand("submit", "Submit a sweep to the coordinator; prints its id");
+  cmd->add_option("sweep", o->sweep, "sweep YAML")->required();
+  cmd->add_option("--set", o->sets, "override a model parameter in every configuration");
+  cmd->add_option("--cells-per-job", o->cells_per_job, "cells per job (0: coordinator default)");
+  cmd->add_option("--samples-per-job", o->samples_per_job,
+                  "samples per job (0: coordinator default)");
+  AddServiceFlags(cmd, &o->flags);
+  cmd->callback([o, exit_code] {
+    // The same loading and checks as `perch run`, so a bad sweep fails identically.
+    StatusOr<perch::v1::SweepSpec> spec = LoadSweep(o->sweep, o->sets);
+    if (!spec.ok()) {
+      *exit_code = Fail("submit", spec.status(), 2);
+      return;
+    }
+    auto client = Connect(o->flags);
+    if (!client.ok()) {
+      *exit_code = Fail("submit", client.status(), 1);
+      return;
+    }
+    perch::v1::ClientRequest req;
+    *req.mutable_submit()->mutable_spec() = *spec;
+    req.mutable_submit()->set_submitter(UserName());
+    req.mutable_submit()->set_cells_per_job(o->cells_per_job);
+    req.mutable_submit()->set_samples_per_job(o->samples_per_job);
+    auto reply = (*client)->Call(req);
+    if (!reply.ok()) {
+      *exit_code = Fail("submit", reply.status(),
+                        reply.status().code() == Status::Code::kFailedPrecondition ? 2 : 1);
+      return;
+    }
+    std::printf("%s\n", reply->sweep_id().c_str());
+    *exit_code = 0;
+  });
+}
+
+void AddStatusCommand(CLI::App& app, int* exit_code) {
+  struct Options {
+    ServiceFlags flags;
+    std::string id;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd =
+      app.add_subcommand("status", "Sweeps known to the coordinator and their progress");
+  cmd->add_option("id", o->id, "one sweep (default: all)");
+  AddServiceFlags(cmd, &o->flags);
+  cmd->callback([o, exit_code] {
+    auto client = Connect(o->flags);
+    if (!client.ok()) {
+      *exit_code = Fail("status", client.status(), 1);
+      return;
+    }
+    perch::v1::ClientRequest req;
+    req.mutable_status()->set_sweep_id(o->id);
+    auto reply = (*client)->Call(req);
+    if (!reply.ok()) {
+      *exit_code = Fail("status", reply.status(), 2);
+      return;
+    }
+    if (reply->sweeps_size() == 0) std::printf("no sweeps\n");
+    for (const auto& s : reply->sweeps()) {
+      std::printf(
+          "%-32s %-10s %5.1f%%  %s  jobs %u/%u (%u running)  %s\n", s.sweep_id().c_str(),
+          s.state().c_str(),
+          s.trajectories_total() ? 100.0 * s.trajectories_done() / s.trajectories_total() : 0.0,
+          ProgressReporter::Describe(ToProgress(s)).c_str(), s.jobs_done(), s.jobs_total(),
+          s.jobs_running(), s.submitter().c_str());
+    }
+    *exit_code = 0;
+  });
+}
+
+void AddWatchCommand(CLI::App& app, int* exit_code) {
+  struct Options {
+    ServiceFlags flags;
+    std::string id;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "watch", "Follow a sweep until it ends (exit 0 complete, 3 cancelled, 4 failed)");
+  cmd->add_option("id", o->id, "sweep id")->required();
+  AddServiceFlags(cmd, &o->flags);
+  cmd->callback([o, exit_code] {
+    auto client = Connect(o->flags);
+    if (!client.ok()) {
+      *exit_code = Fail("watch", client.status(), 1);
+      return;
+    }
+    ProgressReporter reporter(stderr, isatty(STDERR_FILENO) != 0);
+    for (;;) {
+      perch::v1::ClientRequest req;
+      req.mutable_status()->set_sweep_id(o->id);
+      auto reply = (*client)->Call(req);
+      if (!reply.ok()) {
+        *exit_code = Fail("watch", reply.status(), 2);
+        return;
+      }
+      const auto& s = reply->sweeps(0);
+      const runner::Progress p = ToProgress(s);
+      if (s.state() != "running") {
+        reporter.Finish(p);
+        std::printf("%s %s\n", s.sweep_id().c_str(), s.state().c_str());
+        *exit_code = s.state() == "complete" ? 0 : s.state() == "cancelled" ? 3 : 4;
+        return;
+      }
+      reporter.Update(p);
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+  });
+}
+
+void AddCancelCommand(CLI::App& app, int* exit_code) {
+  struct Options {
+    ServiceFlags flags;
+    std::string id;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand("cancel", "Cancel a sweep (results so far are kept)");
+  cmd->add_option("id", o->id, "sweep id")->required();
+  AddServiceFlags(cmd, &o->flags);
+  cmd->callback([o, exit_code] {
+    auto client = Connect(o->flags);
+    if (!client.ok()) {
+      *exit_code = Fail("cancel", client.status(), 1);
+      return;
+    }
+    perch::v1::ClientRequest req;
+    req.mutable_cancel()->set_sweep_id(o->id);
+    auto reply = (*client)->Call(req);
+    if (!reply.ok()) {
+      *exit_code = Fail("cancel", reply.status(), 2);
+      return;
+    }
+    std::printf("%s %s\n", o->id.c_str(), reply->sweeps(0).state().c_str());
+    *exit_code = 0;
+  });
+}
+
+void AddWorkersCommand(CLI::App& app, int* exit_code) {
+  auto flags = std::make_shared<ServiceFlags>();
+  CLI::App* cmd = app.add_subcommand("workers", "Workers connected to the coordinator");
+  AddServiceFlags(cmd, flags.get());
+  cmd->callback([flags, exit_code] {
+    auto client = Connect(*flags);
+    if (!client.ok()) {
+      *exit_code = Fail("workers", client.status(), 1);
+      return;
+    }
+    perch::v1::ClientRequest req;
+    req.mutable_workers();
+    auto reply = (*client)->Call(req);
+    if (!reply.ok()) {
+      *exit_code = Fail("workers", reply.status(), 2);
+      return;
+    }
+    std::printf("%-28s %-16s %7s %7s %9s %12s %14s\n", "name", "host", "threads", "queued",
+                "in flight", "traj/s", "trajectories");
+    for (const auto& w : reply->workers()) {
+      const auto& s = w.status();
+      std::printf("%-28s %-16s %7d %7d %9d %12.0f %14llu\n", s.name().c_str(), s.host().c_str(),
+                  s.threads(), s.queued(), w.jobs_in_flight(), s.trajectories_per_second(),
+                  static_cast<unsigned long long>(s.trajectories_done()));
+    }
+    std::printf("%d worker%s\n", reply->workers_size(), reply->workers_size() == 1 ? "" : "s");
+    *exit_code = 0;
+  });
+}
+
+int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const std::string& out,
+                  const std::string& measured_file) {
+  std::vector<envelope::MeasuredPoint> measured;
+  if (!measured_file.empty()) {
+    auto trials = trials::ReadTrials(measured_file);
+    if (!trials.ok()) return Fail("envelope", trials.status(), 2);
+    measured = trials::Summarise(*trials);
+  }
+  auto client = Connect(flags);
+  if (!client.ok()) return Fail("envelope", client.status(), 1);
+  perch::v1::SweepSpec spec;
+  std::vector<runner::CellAggregate> cells;
+  uint32_t total = 1;
+  for (uint32_t first = 0; first < total;) {
+    perch::v1::ClientRequest req;
+    req.mutable_envelope()->set_sweep_id(sweep_id);
+    req.mutable_envelope()->set_first_cell(first);
+    req.mutable_envelope()->set_max_cells(4096);
+    auto reply = (*client)->Call(req);
+    if (!reply.ok()) return Fail("envelope", reply.status(), 2);
+    if (first == 0) {
+      spec = reply->spec();
+      total = reply->total_cells();
+      cells.resize(total);
+    }
+    if (reply->cells_size() == 0) break;
+    for (const auto& c : reply->cells()) {
+      if (c.cell() < total) cells[c.cell()] = service::FromWire(c);
+    }
+    first = reply->first_cell() + static_cast<uint32_t>(reply->cells_size());
+  }
+  auto layout = runner::SweepLayout::Build(spec);
+  if (!layout.ok()) return Fail("envelope", layout.status(), 1);
+  const envelope::Envelope env = envelope::BuildEnvelope(spec.name(), *layout, cells);
+  if (!out.empty()) {
+    const envelope::Provenance prov = envelope::MakeProvenance(spec, env.complete);
+    if (Status st = envelope::WriteEnvelopeOutputs(out, env, prov, spec, measured); !st.ok()) {
+      return Fail("envelope", st, 1);
+    }
+  }
+  std::printf("%s", envelope::SummaryText(env).c_str());
+  if (!out.empty()) {
+    std::printf("envelope: %s/envelope.csv, envelope.json, envelope.svg, envelope.png\n",
+                out.c_str());
+  }
+  return 0;
+}
+
+}  // namespace perch::cli

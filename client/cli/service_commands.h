@@ -1,0 +1,33 @@
+// `perch submit | status | watch | cancel | workers` and the sweep-id form of `perch
+// envelope`: the distributed service's client commands (service/PROTOCOL.md).
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "client/envelope/envelope.h"
+#include "common/util/status.h"
+#include "perch/v1/sweep.pb.h"
+
+namespace perch::cli {
+
+/// How to reach the coordinator (shared flags of every service command).
+struct ServiceFlags {
+  std::string dds_config;
+  int domain = -1;
+  int timeout_s = 15;
+};
+void AddServiceFlags(CLI::App* cmd, ServiceFlags* flags);
+
+void AddSubmitCommand(CLI::App& app, int* exit_code);
+void AddStatusCommand(CLI::App& app, int* exit_code);
+void AddWatchCommand(CLI::App& app, int* exit_code);
+void AddCancelCommand(CLI::App& app, int* exit_code);
+void AddWorkersCommand(CLI::App& app, int* exit_code);
+
+/// Fetches a sweep's envelope from the coordinator (partial while it runs) and, if `out`
+/// is not empty, writes the same files as `perch run`. Returns 0 / 1 / 2 like the CLI.
+int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const std::string& out,
+                  const std::string& measured);
+
+}  // namespace perch::cli

@@ -1,0 +1,115 @@
+// The coordinator's SQLite database: the single source of truth for sweeps, jobs, attempts
+// and per-job results (schema and upgrade rules in service/store/SCHEMA.md). WAL mode;
+// every call returns a Status naming what failed (full disk, read-only file, corruption).
+// A job's result is stored exactly once: results have PRIMARY KEY (sweep_id, job_id) and
+// the per-cell totals are updated in the same transaction only when the insert happened.
+//
+// Thread-safety: one Store per coordinator thread (SQLite connection per Store).
+#pragma once
+
+#include <sqlite3.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/util/status.h"
+#include "perch/v1/service.pb.h"
+#include "perch/v1/sweep.pb.h"
+#include "worker/runner/aggregate.h"
+#include "worker/runner/planner.h"
+
+namespace perch::service {
+
+inline constexpr int kSchemaVersion = 1;
+
+struct SweepRow {
+  std::string sweep_id;
+  std::string name;
+  std::string submitter;
+  perch::v1::SweepSpec spec;  // resolved
+  std::string state;          // running, complete, cancelled, failed
+  uint32_t cells = 0;
+  uint32_t samples_per_cell = 0;
+  uint32_t jobs_total = 0;
+  uint64_t trajectories_total = 0;
+  int64_t submitted_ms = 0;
+  int64_t finished_ms = 0;
+  std::string error;
+};
+
+struct JobRow {
+  runner::Job job;
+  bool done = false;
+  uint32_t attempts = 0;
+};
+
+class Store {
+ public:
+  /// Opens (creating if needed) the database at `path`: WAL mode, schema created or
+  /// migrated; refuses a database written by a newer schema.
+  static StatusOr<std::unique_ptr<Store>> Open(const std::string& path);
+  ~Store();
+
+  /// Transactions group a coordinator step's writes (one commit per step).
+  Status Begin();
+  Status Commit();
+  void Rollback();
+  bool in_transaction() const { return in_tx_; }
+
+  /// Increments and returns the coordinator epoch (persisted).
+  StatusOr<uint64_t> NextEpoch();
+
+  Status InsertSweep(const SweepRow& sweep, const std::vector<runner::Job>& jobs);
+  Status AddJobs(const std::string& sweep_id, const std::vector<runner::Job>& jobs);
+  Status SetSweepState(const std::string& sweep_id, const std::string& state, int64_t finished_ms,
+                       const std::string& error = "");
+  StatusOr<std::vector<SweepRow>> LoadSweeps();
+  StatusOr<std::vector<JobRow>> LoadJobs(const std::string& sweep_id);
+
+  /// Records that `attempt` of a job was issued to `worker` in `epoch`.
+  Status RecordAttempt(const std::string& sweep_id, uint64_t job_id, uint32_t attempt,
+                       uint64_t epoch, uint64_t worker, int64_t issued_ms);
+  /// Marks how an attempt ended ("lost", "timeout", "superseded").
+  Status EndAttempt(const std::string& sweep_id, uint64_t job_id, uint32_t attempt, uint64_t epoch,
+                    const std::string& outcome);
+
+  /// Stores a job's result once: returns true if stored now, false if it already was.
+  StatusOr<bool> StoreResult(const perch::v1::JobResult& result, int64_t received_ms);
+
+  /// Per-cell totals of a sweep, cells [first, first + count) (n = 0 where nothing ran).
+  StatusOr<std::vector<runner::CellAggregate>> LoadCells(const std::string& sweep_id,
+                                                         uint32_t first, uint32_t count);
+  /// Number of results stored for a sweep.
+  StatusOr<uint64_t> CountResults(const std::string& sweep_id);
+
+  /// A consistent copy of the database while it is in use (SQLite online backup).
+  Status Backup(const std::string& path);
+
+  const std::string& path() const { return path_; }
+
+ private:
+  Store() = default;
+  Status Exec(const char* sql);
+  Status Prepare(const char* sql, sqlite3_stmt** stmt);
+  Status Error(const char* what) const;
+  Status Migrate();
+
+  std::string path_;
+  sqlite3* db_ = nullptr;
+  bool in_tx_ = false;
+  sqlite3_stmt* insert_result_ = nullptr;
+  sqlite3_stmt* upsert_cell_ = nullptr;
+  sqlite3_stmt* finish_job_ = nullptr;
+  sqlite3_stmt* insert_attempt_ = nullptr;
+  sqlite3_stmt* end_attempt_ = nullptr;
+  sqlite3_stmt* insert_job_ = nullptr;
+  sqlite3_stmt* count_attempt_ = nullptr;
+};
+
+/// Converts between the wire form and runner aggregates.
+void ToWire(uint32_t cell, const runner::CellAggregate& a, perch::v1::CellResult* out);
+runner::CellAggregate FromWire(const perch::v1::CellResult& r);
+
+}  // namespace perch::service

@@ -1,0 +1,323 @@
+// Cyclone DDS implementation of Bus (C API, Debian's 0.10.2).
+#include <dds/dds.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <future>
+#include <map>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "perch_frame.h"
+#include "service/transport/bus.h"
+#include "service_default_config.h"
+
+namespace perch::service {
+namespace {
+
+struct TopicSpec {
+  const char* name;
+  bool transient_local;
+  int32_t depth;         // keep-last depth per instance
+  dds_duration_t lease;  // writer liveliness lease; 0 = infinite
+};
+
+// QoS of every topic (PROTOCOL.md explains each choice).
+const TopicSpec kTopics[kNumTopics] = {
+    {"perch_coordinator", true, 1, DDS_SECS(2)},
+    {"perch_sweeps", true, 1, 0},
+    {"perch_assignments", true, 4096, 0},
+    {"perch_worker_status", false, 1, DDS_MSECS(500)},
+    {"perch_results", false, 4096, 0},
+    {"perch_requests", false, 8, 0},
+    {"perch_replies", false, 4, 0},
+};
+
+std::string RetcodeText(dds_return_t rc) {
+  return std::string(dds_strretcode(rc)) + " (" + std::to_string(rc) + ")";
+}
+
+dds_qos_t* MakeQos(const TopicSpec& spec, bool writer) {
+  dds_qos_t* q = dds_create_qos();
+  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, spec.depth);
+  if (spec.transient_local) {
+    dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
+    // A late reader gets the durability service's history, not the writer's: keep them equal.
+    dds_qset_durability_service(q, 0, DDS_HISTORY_KEEP_LAST, spec.depth, DDS_LENGTH_UNLIMITED,
+                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+  } else {
+    dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
+  }
+  if (writer && spec.lease > 0) dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, spec.lease);
+  return q;
+}
+
+class DdsBus final : public Bus {
+ public:
+  ~DdsBus() override { Shutdown(); }
+
+  Status Init(const BusOptions& o) {
+    sender_ = o.sender_id;
+    domain_ = dds_create_domain(o.domain, o.config_xml.c_str());
+    if (domain_ < 0) {
+      return Status::Unavailable("DDS domain " + std::to_string(o.domain) +
+                                 " could not be created: " + RetcodeText(domain_) +
+                                 " (check the Cyclone configuration: interface names, XML)");
+    }
+    participant_ = dds_create_participant(o.domain, nullptr, nullptr);
+    if (participant_ < 0) {
+      return Status::Unavailable("DDS participant: " + RetcodeText(participant_));
+    }
+    for (int i = 0; i < kNumTopics; ++i) {
+      dds_qos_t* q = MakeQos(kTopics[i], false);
+      topics_[i] =
+          dds_create_topic(participant_, &perch_dds_Frame_desc, kTopics[i].name, q, nullptr);
+      dds_delete_qos(q);
+      if (topics_[i] < 0) {
+        return Status::Unavailable(std::string("DDS topic ") + kTopics[i].name + ": " +
+                                   RetcodeText(topics_[i]));
+      }
+    }
+    waitset_ = dds_create_waitset(participant_);
+    if (waitset_ < 0) return Status::Unavailable("DDS waitset: " + RetcodeText(waitset_));
+    for (const Subscription& s : o.subscriptions) {
+      const TopicSpec& spec = kTopics[static_cast<int>(s.topic)];
+      dds_qos_t* sq = dds_create_qos();
+      if (!s.partition.empty()) dds_qset_partition1(sq, s.partition.c_str());
+      const dds_entity_t sub = dds_create_subscriber(participant_, sq, nullptr);
+      dds_delete_qos(sq);
+      if (sub < 0) return Status::Unavailable("DDS subscriber: " + RetcodeText(sub));
+      dds_qos_t* rq = MakeQos(spec, false);
+      const dds_entity_t reader =
+          dds_create_reader(sub, topics_[static_cast<int>(s.topic)], rq, nullptr);
+      dds_delete_qos(rq);
+      if (reader < 0) {
+        return Status::Unavailable(std::string("DDS reader on ") + spec.name + ": " +
+                                   RetcodeText(reader));
+      }
+      // Incompatible QoS silently does not match: count it.
+      dds_set_status_mask(reader, DDS_REQUESTED_INCOMPATIBLE_QOS_STATUS);
+      const dds_entity_t cond = dds_create_readcondition(reader, DDS_ANY_STATE);
+      if (cond < 0 || dds_waitset_attach(waitset_, cond, reader) < 0) {
+        return Status::Unavailable("DDS read condition failed");
+      }
+      readers_.push_back({s.topic, reader});
+    }
+    return Status::Ok();
+  }
+
+  Status Publish(Topic topic, uint64_t key, std::string_view kind, const std::string& payload,
+                 const std::string& partition) override {
+    dds_entity_t writer = 0;
+    if (Status st = Writer(topic, partition, &writer); !st.ok()) return st;
+    std::string kind_copy(kind);
+    perch_dds_Frame frame{};
+    frame.key = key;
+    frame.sender = sender_;
+    frame.serial = serial_.fetch_add(1);
+    frame.kind = kind_copy.data();
+    frame.payload._buffer = reinterpret_cast<uint8_t*>(const_cast<char*>(payload.data()));
+    frame.payload._length = static_cast<uint32_t>(payload.size());
+    frame.payload._maximum = static_cast<uint32_t>(payload.size());
+    frame.payload._release = false;
+    const dds_return_t rc = dds_write(writer, &frame);
+    if (rc < 0) {
+      ++counters_.publish_failures;
+      return Status::Unavailable(std::string("DDS write on ") + TopicName(topic) + ": " +
+                                 RetcodeText(rc));
+    }
+    ++counters_.published;
+    return Status::Ok();
+  }
+
+  Status Receive(std::vector<Message>* out, int timeout_ms) override {
+    if (readers_.empty()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
+      return Status::Ok();
+    }
+    dds_attach_t triggered[16];
+    const dds_return_t n =
+        dds_waitset_wait(waitset_, triggered, 16, DDS_MSECS(std::max(timeout_ms, 0)));
+    if (n < 0) return Status::Unavailable("DDS wait: " + RetcodeText(n));
+    for (const auto& r : readers_) {
+      CountIncompatible(r.reader);
+      for (;;) {
+        void* samples[64] = {};
+        dds_sample_info_t infos[64];
+        const dds_return_t got = dds_take(r.reader, samples, infos, 64, 64);
+        if (got <= 0) break;
+        for (int i = 0; i < got; ++i) {
+          const auto* f = static_cast<const perch_dds_Frame*>(samples[i]);
+          Message m;
+          m.topic = r.topic;
+          m.key = f->key;
+          if (infos[i].valid_data) {
+            m.sender = f->sender;
+            m.kind = f->kind ? f->kind : "";
+            m.payload.assign(reinterpret_cast<const char*>(f->payload._buffer), f->payload._length);
+            ++counters_.received;
+            out->push_back(std::move(m));
+          } else if (infos[i].instance_state != DDS_IST_ALIVE) {
+            m.alive = false;
+            ++counters_.lost_instances;
+            out->push_back(std::move(m));
+          }
+        }
+        dds_return_loan(r.reader, samples, got);
+        if (got < 64) break;
+      }
+    }
+    return Status::Ok();
+  }
+
+  bool WaitForReader(Topic topic, const std::string& partition, int timeout_ms) override {
+    dds_entity_t writer = 0;
+    if (!Writer(topic, partition, &writer).ok()) return false;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    for (;;) {
+      dds_publication_matched_status_t st{};
+      if (dds_get_publication_matched_status(writer, &st) == 0 && st.current_count > 0) {
+        return true;
+      }
+      if (std::chrono::steady_clock::now() >= deadline) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+
+  BusCounters counters() const override { return counters_; }
+
+ private:
+  struct ReaderEntry {
+    Topic topic;
+    dds_entity_t reader;
+  };
+
+  Status Writer(Topic topic, const std::string& partition, dds_entity_t* out) {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto& writers = writers_[static_cast<int>(topic)];
+    auto it = writers.find(partition);
+    if (it != writers.end()) {
+      *out = it->second;
+      return Status::Ok();
+    }
+    const TopicSpec& spec = kTopics[static_cast<int>(topic)];
+    dds_qos_t* pq = dds_create_qos();
+    if (!partition.empty()) dds_qset_partition1(pq, partition.c_str());
+    const dds_entity_t pub = dds_create_publisher(participant_, pq, nullptr);
+    dds_delete_qos(pq);
+    if (pub < 0) return Status::Unavailable("DDS publisher: " + RetcodeText(pub));
+    dds_qos_t* wq = MakeQos(spec, true);
+    const dds_entity_t w = dds_create_writer(pub, topics_[static_cast<int>(topic)], wq, nullptr);
+    dds_delete_qos(wq);
+    if (w < 0) {
+      return Status::Unavailable(std::string("DDS writer on ") + spec.name + ": " + RetcodeText(w));
+    }
+    writers[partition] = w;
+    *out = w;
+    return Status::Ok();
+  }
+
+  void CountIncompatible(dds_entity_t reader) {
+    dds_requested_incompatible_qos_status_t st{};
+    if (dds_get_requested_incompatible_qos_status(reader, &st) == 0 && st.total_count_change > 0) {
+      counters_.incompatible_qos += static_cast<uint64_t>(st.total_count_change);
+    }
+  }
+
+  // dds_delete can hang if the interface disappeared: give it two seconds, then leave it
+  // (the process is exiting anyway).
+  void Shutdown() {
+    if (domain_ <= 0) return;
+    const dds_entity_t domain = domain_;
+    domain_ = 0;
+    auto done = std::make_shared<std::promise<void>>();
+    std::future<void> finished = done->get_future();
+    std::thread([domain, done] {
+      dds_delete(domain);
+      done->set_value();
+    }).detach();
+    finished.wait_for(std::chrono::seconds(2));
+  }
+
+  uint64_t sender_ = 0;
+  dds_entity_t domain_ = 0;
+  dds_entity_t participant_ = 0;
+  dds_entity_t waitset_ = 0;
+  dds_entity_t topics_[kNumTopics] = {};
+  std::vector<ReaderEntry> readers_;
+  std::map<std::string, dds_entity_t> writers_[kNumTopics];
+  std::mutex mu_;
+  std::atomic<uint32_t> serial_{0};
+  BusCounters counters_;
+};
+
+}  // namespace
+
+const char* TopicName(Topic t) { return kTopics[static_cast<int>(t)].name; }
+
+Status Bus::PublishMessage(Topic topic, uint64_t key, const google::protobuf::MessageLite& m,
+                           const std::string& partition) {
+  std::string bytes;
+  if (!m.SerializeToString(&bytes)) return Status::Internal("cannot serialise " + m.GetTypeName());
+  return Publish(topic, key, m.GetTypeName(), bytes, partition);
+}
+
+StatusOr<std::unique_ptr<Bus>> CreateDdsBus(const BusOptions& options) {
+  auto bus = std::make_unique<DdsBus>();
+  if (Status st = bus->Init(options); !st.ok()) return st;
+  return std::unique_ptr<Bus>(std::move(bus));
+}
+
+const char* DefaultDdsConfig() { return kDefaultDdsConfigXml; }
+
+StatusOr<std::string> LoadDdsConfig(const std::string& path) {
+  std::string file = path;
+  if (file.empty()) {
+    if (const char* env = std::getenv("PERCH_DDS_CONFIG"); env && *env) file = env;
+  }
+  if (file.empty()) return std::string(DefaultDdsConfig());
+  std::ifstream in(file);
+  if (!in) return Status::NotFound(file + ": cannot read the Cyclone DDS configuration");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+uint32_t ResolveDomain(int flag) {
+  if (flag >= 0) return static_cast<uint32_t>(flag);
+  if (const char* env = std::getenv("PERCH_DDS_DOMAIN"); env && *env) {
+    return static_cast<uint32_t>(std::strtoul(env, nullptr, 10));
+  }
+  return 0;
+}
+
+std::string WorkerPartition(uint64_t worker_id) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "w-%016llx", static_cast<unsigned long long>(worker_id));
+  return buf;
+}
+
+uint64_t RandomId() {
+  std::random_device rd;
+  const uint64_t a = (static_cast<uint64_t>(rd()) << 32) ^ rd();
+  const uint64_t t =
+      static_cast<uint64_t>(std::chrono::high_resolution_clock::now().time_since_epoch().count());
+  return (a ^ (t * 0x9e3779b97f4a7c15ull)) | 1;  // never 0
+}
+
+uint64_t HashKey(std::string_view s) {
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+}  // namespace perch::service
