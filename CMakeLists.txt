@@ -48,6 +48,7 @@ find_package(PkgConfig REQUIRED)
 find_package(CycloneDDS 0.10 CONFIG REQUIRED)
 find_package(SQLite3 REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo cairo-png cairo-svg)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 # Random123 is header-only without a CMake config.
 find_path(R123_INCLUDE_DIR Random123/philox.h REQUIRED)
 include(GoogleTest)

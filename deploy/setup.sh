@@ -22,7 +22,7 @@ PACKAGES=(
   libprotobuf-dev protobuf-compiler libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev
   libsqlite3-dev sqlite3 libyaml-cpp-dev librandom123-dev libboost-math-dev
-  libnlopt-cxx-dev libnlopt-dev libcairo2-dev
+  libnlopt-cxx-dev libnlopt-dev libcairo2-dev libcpp-httplib-dev
   iproute2 procps openssl python3
 )
 

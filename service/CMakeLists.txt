@@ -19,7 +19,7 @@ add_library(perch_store STATIC store/store.cc)
 target_include_directories(perch_store PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_store PUBLIC perch_runner perch_proto SQLite::SQLite3)
 
-add_library(perch_coordinator STATIC coordinator/coordinator.cc)
+add_library(perch_coordinator STATIC coordinator/coordinator.cc coordinator/metrics.cc)
 target_include_directories(perch_coordinator PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_coordinator PUBLIC perch_store perch_transport perch_runner
                       spdlog::spdlog)
@@ -29,4 +29,4 @@ target_include_directories(perch_service_client PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_service_client PUBLIC perch_transport perch_store)
 
 add_executable(perch-coordinator coordinator/coordinator_main.cc)
-target_link_libraries(perch-coordinator PRIVATE perch_coordinator CLI11::CLI11)
+target_link_libraries(perch-coordinator PRIVATE perch_coordinator CLI11::CLI11 PkgConfig::HTTPLIB)

@@ -30,3 +30,7 @@ add_test(NAME simulate_cli_test
 add_test(NAME run_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})
+
+# --- the distributed service, with real processes (tests/service/*.py) -------------------
+add_executable(perch-dds-inject service/dds_inject.cc)
+target_link_libraries(perch-dds-inject PRIVATE perch_transport perch_store CLI11::CLI11)

@@ -1,0 +1,122 @@
+// Test tool: a hostile or confused participant on the service's DDS domain. Publishes
+// random bytes on every topic and results that must be refused (unknown sweep, unknown
+// job, stale epoch, a worker that was not assigned the job), then exits. Prints what it
+// sent, one "sent <reason> <count>" line each, for the test to compare with the
+// coordinator's perch_rejected_messages_total counters.
+//   perch-dds-inject --domain N --sweep ID --cells C --samples S [--dds-config FILE]
+#include <chrono>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "perch/v1/service.pb.h"
+#include "service/store/store.h"
+#include "service/transport/bus.h"
+
+using perch::service::Topic;
+
+int main(int argc, char** argv) {
+  CLI::App app{"perch-dds-inject"};
+  int domain = 0;
+  std::string sweep, config_file;
+  uint32_t cells = 4, samples = 8;
+  int garbage = 20;
+  app.add_option("--domain", domain)->required();
+  app.add_option("--sweep", sweep)->required();
+  app.add_option("--cells", cells, "cells of job 0");
+  app.add_option("--samples", samples, "samples per cell of job 0");
+  app.add_option("--garbage", garbage, "random frames per topic");
+  app.add_option("--dds-config", config_file);
+  CLI11_PARSE(app, argc, argv);
+  auto config = perch::service::LoadDdsConfig(config_file);
+  if (!config.ok()) return 2;
+  perch::service::BusOptions bo;
+  bo.domain = static_cast<uint32_t>(domain);
+  bo.config_xml = *config;
+  bo.sender_id = perch::service::RandomId();
+  bo.subscriptions = {{Topic::kCoordinator, ""}};
+  auto bus = perch::service::CreateDdsBus(bo);
+  if (!bus.ok()) {
+    std::fprintf(stderr, "%s\n", bus.status().message().c_str());
+    return 1;
+  }
+  // Learn the current epoch (transient-local, so it arrives once matched).
+  uint64_t epoch = 0;
+  for (int i = 0; i < 100 && epoch == 0; ++i) {
+    std::vector<perch::service::Message> in;
+    (*bus)->Receive(&in, 100);
+    for (const auto& m : in) {
+      perch::v1::CoordinatorStatus st;
+      if (m.alive && st.ParseFromString(m.payload)) epoch = st.epoch();
+    }
+  }
+  if (epoch == 0) {
+    std::fprintf(stderr, "no coordinator epoch seen\n");
+    return 1;
+  }
+  for (Topic t : {Topic::kWorkerStatus, Topic::kResults, Topic::kRequests}) {
+    if (!(*bus)->WaitForReader(t, "", 5000)) {
+      std::fprintf(stderr, "no reader on %s\n", perch::service::TopicName(t));
+      return 1;
+    }
+  }
+  std::mt19937_64 rng(42);
+  auto random_bytes = [&](size_t n) {
+    std::string s(n, '\0');
+    for (char& c : s) c = static_cast<char>(rng());
+    return s;
+  };
+  // Random bytes on every topic the coordinator reads, with random and with real kinds.
+  int sent_garbage = 0;
+  for (Topic t : {Topic::kWorkerStatus, Topic::kResults, Topic::kRequests}) {
+    for (int i = 0; i < garbage; ++i) {
+      const std::string kind = i % 2 ? random_bytes(12)
+                               : t == Topic::kResults ? "perch.v1.JobResult"
+                               : t == Topic::kRequests ? "perch.v1.ClientRequest"
+                                                        : "perch.v1.WorkerStatus";
+      (*bus)->Publish(t, rng(), kind, random_bytes(1 + rng() % 200));
+      ++sent_garbage;
+    }
+  }
+  // Also on the topics only workers read: they must survive it.
+  for (Topic t : {Topic::kSweeps, Topic::kAssignments, Topic::kCoordinator}) {
+    for (int i = 0; i < garbage; ++i) (*bus)->Publish(t, rng(), random_bytes(8), random_bytes(64));
+  }
+  std::printf("sent garbage %d\n", sent_garbage);
+  // Well-formed results that must be refused.
+  auto result = [&](const std::string& sweep_id, uint64_t job, uint64_t ep, uint64_t worker) {
+    perch::v1::JobResult r;
+    r.set_epoch(ep);
+    r.set_worker_id(worker);
+    r.set_sweep_id(sweep_id);
+    r.set_job_id(job);
+    r.set_attempt(1);
+    r.set_trajectories(static_cast<uint64_t>(cells) * samples);
+    for (uint32_t c = 0; c < cells; ++c) {
+      perch::runner::CellAggregate a;
+      a.n = samples;
+      a.counts[0] = samples;  // all "success": would visibly corrupt the envelope if stored
+      perch::service::ToWire(c, a, r.add_cells());
+    }
+    return r;
+  };
+  const uint64_t stranger = perch::service::RandomId();
+  const struct {
+    const char* reason;
+    perch::v1::JobResult r;
+  } bad[] = {
+      {"unknown_sweep", result("no-such-sweep-0000", 0, epoch, stranger)},
+      {"unknown_job", result(sweep, 0x7fffffffffffull, epoch, stranger)},
+      {"stale_epoch", result(sweep, 0, epoch - 1, stranger)},
+      {"not_assigned", result(sweep, 0, epoch, stranger)},
+  };
+  for (const auto& b : bad) {
+    for (int i = 0; i < 5; ++i) (*bus)->PublishMessage(Topic::kResults, stranger, b.r);
+    std::printf("sent %s 5\n", b.reason);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // let reliable delivery finish
+  return 0;
+}
