@@ -35,6 +35,11 @@ int Fail(const char* command, const Status& st, int code) {
   return code;
 }
 
+// The coordinator refused the request (bad input): 2. It could not be reached: 1.
+int ReplyFailure(const char* command, const Status& st) {
+  return Fail(command, st, st.code() == Status::Code::kFailedPrecondition ? 2 : 1);
+}
+
 runner::Progress ToProgress(const perch::v1::SweepStatus& s) {
   runner::Progress p;
   p.done = s.trajectories_done();
@@ -97,8 +102,7 @@ void AddSubmitCommand(CLI::App& app, int* exit_code) {
     req.mutable_submit()->set_samples_per_job(o->samples_per_job);
     auto reply = (*client)->Call(req);
     if (!reply.ok()) {
-      *exit_code = Fail("submit", reply.status(),
-                        reply.status().code() == Status::Code::kFailedPrecondition ? 2 : 1);
+      *exit_code = ReplyFailure("submit", reply.status());
       return;
     }
     std::printf("%s\n", reply->sweep_id().c_str());
@@ -126,7 +130,7 @@ void AddStatusCommand(CLI::App& app, int* exit_code) {
     req.mutable_status()->set_sweep_id(o->id);
     auto reply = (*client)->Call(req);
     if (!reply.ok()) {
-      *exit_code = Fail("status", reply.status(), 2);
+      *exit_code = ReplyFailure("status", reply.status());
       return;
     }
     if (reply->sweeps_size() == 0) std::printf("no sweeps\n");
@@ -164,7 +168,7 @@ void AddWatchCommand(CLI::App& app, int* exit_code) {
       req.mutable_status()->set_sweep_id(o->id);
       auto reply = (*client)->Call(req);
       if (!reply.ok()) {
-        *exit_code = Fail("watch", reply.status(), 2);
+        *exit_code = ReplyFailure("watch", reply.status());
         return;
       }
       const auto& s = reply->sweeps(0);
@@ -200,7 +204,7 @@ void AddCancelCommand(CLI::App& app, int* exit_code) {
     req.mutable_cancel()->set_sweep_id(o->id);
     auto reply = (*client)->Call(req);
     if (!reply.ok()) {
-      *exit_code = Fail("cancel", reply.status(), 2);
+      *exit_code = ReplyFailure("cancel", reply.status());
       return;
     }
     std::printf("%s %s\n", o->id.c_str(), reply->sweeps(0).state().c_str());
@@ -222,7 +226,7 @@ void AddWorkersCommand(CLI::App& app, int* exit_code) {
     req.mutable_workers();
     auto reply = (*client)->Call(req);
     if (!reply.ok()) {
-      *exit_code = Fail("workers", reply.status(), 2);
+      *exit_code = ReplyFailure("workers", reply.status());
       return;
     }
     std::printf("%-28s %-16s %7s %7s %9s %12s %14s\n", "name", "host", "threads", "queued",
@@ -257,7 +261,7 @@ int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const 
     req.mutable_envelope()->set_first_cell(first);
     req.mutable_envelope()->set_max_cells(4096);
     auto reply = (*client)->Call(req);
-    if (!reply.ok()) return Fail("envelope", reply.status(), 2);
+    if (!reply.ok()) return ReplyFailure("envelope", reply.status());
     if (first == 0) {
       spec = reply->spec();
       total = reply->total_cells();

@@ -94,6 +94,10 @@ Status Coordinator::Start() {
   }
   metrics_.epoch = epoch_;
   spdlog::info("coordinator epoch {} on {}: {} sweeps", epoch_, store_->path(), sweeps_.size());
+  if (store_->read_only()) {
+    SetStoreError(Status::IoError(store_->path() +
+                                  ": the database is read-only (check the file and its mount)"));
+  }
   return Status::Ok();
 }
 
@@ -357,6 +361,7 @@ void Coordinator::ApplyStored(const Pending& p, bool stored) {
   j.storing = false;
   if (j.worker != 0) {
     WorkerState& w = workers_[j.worker];
+    w.suspect = false;  // it delivers again
     w.in_flight.erase({p.sweep, p.job});
     if (p.result.seconds() > 0) {
       const double rate = static_cast<double>(p.result.trajectories()) / p.result.seconds() *
@@ -412,7 +417,9 @@ void Coordinator::CheckTimeouts(int64_t now) {
       LoseWorker(id, "silent");
     }
   }
-  // Jobs past their deadline: the worker is alive but stuck.
+  // Jobs past their deadline: the worker is alive but stuck. (Scanned ten times a second.)
+  if (now < next_deadline_scan_ms_) return;
+  next_deadline_scan_ms_ = now + 100;
   for (size_t si = 0; si < sweeps_.size(); ++si) {
     SweepState& s = *sweeps_[si];
     if (s.in_flight == 0) continue;
@@ -421,6 +428,10 @@ void Coordinator::CheckTimeouts(int64_t now) {
       if (j.worker != 0 && !j.storing && now > j.deadline_ms) {
         spdlog::warn("job {}:{} past its deadline on worker {}: re-issuing", s.row.sweep_id,
                      j.job.id, Hex(j.worker));
+        // The worker is stuck: no more than one job for it until it delivers again.
+        WorkerState& w = workers_[j.worker];
+        w.suspect = true;
+        w.rate = 0;
         Requeue(si, ji, "timeout");
       }
     }
@@ -430,8 +441,17 @@ void Coordinator::CheckTimeouts(int64_t now) {
 void Coordinator::Schedule(int64_t now) {
   // Every alive, reachable worker is topped up to its capacity; each job goes to the
   // running sweep with the fewest jobs in flight (sweeps share the workers fairly).
-  for (auto& [id, w] : workers_) {
+  // Workers that let a job time out (suspect) get work only when no healthy worker is
+  // there to take it, one job at a time.
+  bool healthy = false;
+  double best_rate_per_thread = 0;
+  for (const auto& [id, w] : workers_) {
     if (!w.alive) continue;
+    healthy = healthy || !w.suspect;
+    best_rate_per_thread = std::max(best_rate_per_thread, w.rate / std::max(1, w.status.threads()));
+  }
+  for (auto& [id, w] : workers_) {
+    if (!w.alive || (w.suspect && healthy)) continue;
     const std::string partition = WorkerPartition(id);
     if (!w.reachable) {
       w.reachable = bus_->WaitForReader(Topic::kAssignments, partition, 0);
@@ -452,13 +472,18 @@ void Coordinator::Schedule(int64_t now) {
       }
       if (!best) return;
       const JobState& next = best->jobs[best->pending.front()];
-      const double expected_s = w.rate > 0 ? next.job.trajectories() / (w.rate / threads)
-                                           : 0.05 * next.job.trajectories();
-      const int by_time = w.rate > 0
+      // A rate below 1 trajectory/s is no measurement (a worker that has not finished
+      // anything yet, or a stalled one): use the fastest worker's, or 50 ms per trajectory.
+      const bool measured = w.rate >= 1.0;
+      const double per_thread = measured ? w.rate / threads : best_rate_per_thread;
+      const double expected_s =
+          per_thread >= 1.0 ? next.job.trajectories() / per_thread : 0.05 * next.job.trajectories();
+      const int by_time = measured
                               ? static_cast<int>(options_.queue_seconds * w.rate /
                                                  std::max<uint64_t>(1, next.job.trajectories()))
                               : 0;
-      const int capacity = std::max(options_.min_jobs_per_thread * threads, by_time);
+      const int capacity =
+          w.suspect ? 1 : std::max(options_.min_jobs_per_thread * threads, by_time);
       if (static_cast<int>(w.in_flight.size()) >= capacity) break;
       const size_t ji = best->pending.front();
       best->pending.pop_front();
@@ -467,9 +492,9 @@ void Coordinator::Schedule(int64_t now) {
       ++j.attempt;
       j.worker = id;
       j.last_worker = id;
-      j.deadline_ms =
-          now + static_cast<int64_t>(1000 * std::max(options_.min_deadline_s,
-                                                     options_.deadline_factor * expected_s));
+      const double deadline_s = std::min(
+          3600.0, std::max(options_.min_deadline_s, options_.deadline_factor * expected_s));
+      j.deadline_ms = now + static_cast<int64_t>(1000 * deadline_s);
       ++best->in_flight;
       w.in_flight.insert({best_index, ji});
       perch::v1::Assignment a;

@@ -113,6 +113,7 @@ class Coordinator {
     std::set<std::pair<size_t, size_t>> in_flight;  // (sweep, job)
     double rate = 0;         // trajectories per second, measured from results
     bool reachable = false;  // its assignment partition has matched
+    bool suspect = false;    // a job timed out on it: one job at a time until it delivers
   };
   struct Pending {  // a validated result waiting for the store
     perch::v1::JobResult result;
@@ -153,6 +154,7 @@ class Coordinator {
   std::string store_error_;
   int64_t next_store_retry_ms_ = 0;
   int64_t last_rate_ms_ = 0;
+  int64_t next_deadline_scan_ms_ = 0;
   uint64_t last_rate_jobs_ = 0;
   std::vector<Message> inbox_;
   // The last reply to each recent client, so a repeated request (same id) is answered

@@ -1,9 +1,9 @@
 // perch-coordinator --db FILE.sqlite [--dds-config FILE] [--domain N]
 // Accepts sweeps, assigns their jobs to perch-workers, stores results, answers clients.
+#include <httplib.h>
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
-#include <httplib.h>
 #include <atomic>
 #include <csignal>
 #include <cstdio>

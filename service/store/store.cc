@@ -1,5 +1,7 @@
 #include "service/store/store.h"
 
+#include <sys/stat.h>
+
 #include <cstring>
 
 namespace perch::service {
@@ -135,15 +137,53 @@ Status Store::Prepare(const char* sql, sqlite3_stmt** stmt) {
 StatusOr<std::unique_ptr<Store>> Store::Open(const std::string& path) {
   std::unique_ptr<Store> s(new Store());
   s->path_ = path;
-  if (sqlite3_open_v2(path.c_str(), &s->db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
-      SQLITE_OK) {
-    return s->Error("cannot open the database");
+  int rc =
+      sqlite3_open_v2(path.c_str(), &s->db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  Status st = rc == SQLITE_OK ? Status::Ok() : s->Error("cannot open the database");
+  if (st.ok()) {
+    sqlite3_busy_timeout(s->db_, 5000);
+    st = s->Exec("PRAGMA journal_mode=WAL");
+    if (st.ok()) st = s->Exec("PRAGMA synchronous=NORMAL");
+    if (st.ok()) st = s->Migrate();
   }
-  sqlite3_busy_timeout(s->db_, 5000);
-  PERCH_RETURN_IF_ERROR(s->Exec("PRAGMA journal_mode=WAL"));
-  PERCH_RETURN_IF_ERROR(s->Exec("PRAGMA synchronous=NORMAL"));
-  PERCH_RETURN_IF_ERROR(s->Exec("PRAGMA foreign_keys=ON"));
-  PERCH_RETURN_IF_ERROR(s->Migrate());
+  if (!st.ok() && s->db_ != nullptr && sqlite3_db_readonly(s->db_, "main") == 1) {
+    // A read-only file system (SQLite opened the file read-only): serve what is stored,
+    // accept no work. Reading a WAL database needs its -shm file, which a read-only mount
+    // cannot create, so it is opened as immutable - safe only if nothing is left in its
+    // -wal file (a clean shutdown checkpoints and removes it).
+    sqlite3_close(s->db_);
+    s->db_ = nullptr;
+    struct stat wal {};
+    if (::stat((path + "-wal").c_str(), &wal) == 0 && wal.st_size > 0) {
+      return Status::FailedPrecondition(
+          path +
+          ": the database is on a read-only file system and was not closed cleanly "
+          "(its -wal file holds changes); make it writable so they can be recovered");
+    }
+    const std::string uri = "file:" + path + "?mode=ro&immutable=1";
+    if (sqlite3_open_v2(uri.c_str(), &s->db_, SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr) !=
+        SQLITE_OK) {
+      return st;
+    }
+    int version = -1;
+    sqlite3_stmt* q = nullptr;
+    if (sqlite3_prepare_v2(s->db_, "SELECT value FROM meta WHERE key = 'schema_version'", -1, &q,
+                           nullptr) == SQLITE_OK &&
+        sqlite3_step(q) == SQLITE_ROW) {
+      version = std::atoi(reinterpret_cast<const char*>(sqlite3_column_text(q, 0)));
+    }
+    sqlite3_finalize(q);
+    if (version < 0) return st;
+    if (version != kSchemaVersion) {
+      return Status::FailedPrecondition(path + ": read-only database with schema version " +
+                                        std::to_string(version) +
+                                        " (this coordinator: " + std::to_string(kSchemaVersion) +
+                                        "); it cannot be migrated while read-only");
+    }
+    s->read_only_ = true;
+    return s;
+  }
+  PERCH_RETURN_IF_ERROR(st);
   PERCH_RETURN_IF_ERROR(
       s->Prepare("INSERT OR IGNORE INTO results (sweep_id, job_id, epoch, attempt, worker_id, "
                  "trajectories, seconds, received_ms, cells) VALUES (?,?,?,?,?,?,?,?,?)",
@@ -216,6 +256,9 @@ Status Store::Migrate() {
 }
 
 Status Store::Begin() {
+  if (read_only_) {
+    return Status::IoError(path_ + ": the database is read-only (check the file and its mount)");
+  }
   if (in_tx_) return Status::Ok();
   PERCH_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
   in_tx_ = true;
@@ -240,6 +283,16 @@ void Store::Rollback() {
 }
 
 StatusOr<uint64_t> Store::NextEpoch() {
+  if (read_only_) {
+    sqlite3_stmt* s = nullptr;
+    PERCH_RETURN_IF_ERROR(Prepare("SELECT value FROM meta WHERE key = 'epoch'", &s));
+    uint64_t epoch = 0;
+    if (sqlite3_step(s) == SQLITE_ROW) {
+      epoch = std::strtoull(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)), nullptr, 10);
+    }
+    sqlite3_finalize(s);
+    return epoch + 1;
+  }
   PERCH_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
   Status st = Exec("UPDATE meta SET value = CAST(value AS INTEGER) + 1 WHERE key = 'epoch'");
   uint64_t epoch = 0;

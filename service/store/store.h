@@ -48,8 +48,11 @@ struct JobRow {
 class Store {
  public:
   /// Opens (creating if needed) the database at `path`: WAL mode, schema created or
-  /// migrated; refuses a database written by a newer schema.
+  /// migrated; refuses a database written by a newer schema. A database that cannot be
+  /// written (read-only file system) is opened read-only: read_only() is then true and
+  /// every write fails with an error that says so.
   static StatusOr<std::unique_ptr<Store>> Open(const std::string& path);
+  bool read_only() const { return read_only_; }
   ~Store();
 
   /// Transactions group a coordinator step's writes (one commit per step).
@@ -58,7 +61,7 @@ class Store {
   void Rollback();
   bool in_transaction() const { return in_tx_; }
 
-  /// Increments and returns the coordinator epoch (persisted).
+  /// Increments and returns the coordinator epoch (persisted; read-only: the stored one + 1).
   StatusOr<uint64_t> NextEpoch();
 
   Status InsertSweep(const SweepRow& sweep, const std::vector<runner::Job>& jobs);
@@ -99,6 +102,7 @@ class Store {
   std::string path_;
   sqlite3* db_ = nullptr;
   bool in_tx_ = false;
+  bool read_only_ = false;
   sqlite3_stmt* insert_result_ = nullptr;
   sqlite3_stmt* upsert_cell_ = nullptr;
   sqlite3_stmt* finish_job_ = nullptr;

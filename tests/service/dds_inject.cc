@@ -4,13 +4,12 @@
 // sent, one "sent <reason> <count>" line each, for the test to compare with the
 // coordinator's perch_rejected_messages_total counters.
 //   perch-dds-inject --domain N --sweep ID --cells C --samples S [--dds-config FILE]
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <random>
 #include <string>
 #include <thread>
-
-#include <CLI/CLI.hpp>
 
 #include "perch/v1/service.pb.h"
 #include "service/store/store.h"
@@ -22,12 +21,13 @@ int main(int argc, char** argv) {
   CLI::App app{"perch-dds-inject"};
   int domain = 0;
   std::string sweep, config_file;
-  uint32_t cells = 4, samples = 8;
+  uint32_t cells = 4, samples = 8, first_cell = 0;
   int garbage = 20;
   app.add_option("--domain", domain)->required();
   app.add_option("--sweep", sweep)->required();
-  app.add_option("--cells", cells, "cells of job 0");
-  app.add_option("--samples", samples, "samples per cell of job 0");
+  app.add_option("--first-cell", first_cell, "first cell of the job to forge results for");
+  app.add_option("--cells", cells, "cells of that job");
+  app.add_option("--samples", samples, "samples per cell of that job");
   app.add_option("--garbage", garbage, "random frames per topic");
   app.add_option("--dds-config", config_file);
   CLI11_PARSE(app, argc, argv);
@@ -73,10 +73,10 @@ int main(int argc, char** argv) {
   int sent_garbage = 0;
   for (Topic t : {Topic::kWorkerStatus, Topic::kResults, Topic::kRequests}) {
     for (int i = 0; i < garbage; ++i) {
-      const std::string kind = i % 2 ? random_bytes(12)
-                               : t == Topic::kResults ? "perch.v1.JobResult"
+      const std::string kind = i % 2                   ? random_bytes(12)
+                               : t == Topic::kResults  ? "perch.v1.JobResult"
                                : t == Topic::kRequests ? "perch.v1.ClientRequest"
-                                                        : "perch.v1.WorkerStatus";
+                                                       : "perch.v1.WorkerStatus";
       (*bus)->Publish(t, rng(), kind, random_bytes(1 + rng() % 200));
       ++sent_garbage;
     }
@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
     r.set_job_id(job);
     r.set_attempt(1);
     r.set_trajectories(static_cast<uint64_t>(cells) * samples);
-    for (uint32_t c = 0; c < cells; ++c) {
+    for (uint32_t c = first_cell; c < first_cell + cells; ++c) {
       perch::runner::CellAggregate a;
       a.n = samples;
       a.counts[0] = samples;  // all "success": would visibly corrupt the envelope if stored
@@ -104,14 +104,15 @@ int main(int argc, char** argv) {
     return r;
   };
   const uint64_t stranger = perch::service::RandomId();
+  const uint64_t job = static_cast<uint64_t>(first_cell) << 32;  // planner: (cell << 32) | sample
   const struct {
     const char* reason;
     perch::v1::JobResult r;
   } bad[] = {
       {"unknown_sweep", result("no-such-sweep-0000", 0, epoch, stranger)},
       {"unknown_job", result(sweep, 0x7fffffffffffull, epoch, stranger)},
-      {"stale_epoch", result(sweep, 0, epoch - 1, stranger)},
-      {"not_assigned", result(sweep, 0, epoch, stranger)},
+      {"stale_epoch", result(sweep, job, epoch - 1, stranger)},
+      {"not_assigned", result(sweep, job, epoch, stranger)},
   };
   for (const auto& b : bad) {
     for (int i = 0; i < 5; ++i) (*bus)->PublishMessage(Topic::kResults, stranger, b.r);

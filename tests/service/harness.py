@@ -6,6 +6,7 @@ processes with real signals, reads the coordinator's metrics and database. Every
 is stopped by PID when the test ends. Python 3 standard library only.
 """
 
+import ctypes
 import json
 import os
 import re
@@ -28,6 +29,11 @@ def check(cond, what):
         raise Failure(what)
 
 
+def _die_with_parent():
+    # PR_SET_PDEATHSIG: if the test process dies (a timeout kills it), its processes die too.
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)
+
+
 class Proc:
     def __init__(self, name, args, log_path, env, netns=None):
         self.name = name
@@ -37,7 +43,7 @@ class Proc:
         if netns:
             cmd = ["ip", "netns", "exec", netns] + cmd
         self.popen = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, env=env,
-                                      start_new_session=True)
+                                      start_new_session=True, preexec_fn=_die_with_parent)
         self.pid = self.popen.pid
 
     def alive(self):
@@ -214,6 +220,12 @@ def main(test, name, domain):
     """Runs test(cluster); prints logs and exits 1 on failure."""
     c = Cluster(name, domain)
     ok = False
+
+    def on_signal(signum, frame):
+        c.stop_all()
+        sys.exit(1)
+
+    signal.signal(signal.SIGTERM, on_signal)
     try:
         test(c)
         ok = True
