@@ -482,8 +482,12 @@ void Coordinator::Schedule(int64_t now) {
                               ? static_cast<int>(options_.queue_seconds * w.rate /
                                                  std::max<uint64_t>(1, next.job.trajectories()))
                               : 0;
+      // Capped so a worker's queue never outgrows the assignment topic's history (4096):
+      // a reliable KEEP_LAST writer may drop samples not yet acknowledged beyond it.
       const int capacity =
-          w.suspect ? 1 : std::max(options_.min_jobs_per_thread * threads, by_time);
+          w.suspect ? 1
+                    : std::min(options_.max_jobs_per_thread * threads,
+                               std::max(options_.min_jobs_per_thread * threads, by_time));
       if (static_cast<int>(w.in_flight.size()) >= capacity) break;
       const size_t ji = best->pending.front();
       best->pending.pop_front();

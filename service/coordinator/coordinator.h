@@ -43,6 +43,7 @@ struct CoordinatorOptions {
   runner::JobSize job_size{4, 0};  // default job size (bench/ measurements, README)
   double queue_seconds = 0.5;      // work kept queued per worker, in seconds of its throughput
   int min_jobs_per_thread = 2;     // ... but at least this many jobs per worker thread
+  int max_jobs_per_thread = 64;    // ... and at most this many
   double min_deadline_s = 10;      // a job is re-issued if not back after this long ...
   double deadline_factor = 20;     // ... or this many times its expected duration, if longer
   double worker_silence_s = 3;     // a worker not heard from for this long is lost
