@@ -41,3 +41,5 @@ foreach(t distributed worker_death coordinator_death two_hosts bad_input store_f
     ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
     TIMEOUT 600 RUN_SERIAL TRUE)
 endforeach()
+perch_test(coordinator_test SOURCES service/coordinator_test.cc
+           LIBS perch_coordinator perch_service_client perch_cli_lib)

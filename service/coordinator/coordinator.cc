@@ -752,6 +752,7 @@ void Coordinator::UpdateMetrics(int64_t now) {
   metrics_.workers_alive = alive;
   metrics_.store_ok = store_ok_;
   metrics_.store_error = store_error_;
+  metrics_.dds_incompatible_qos = bus_->counters().incompatible_qos;
   if (now - last_rate_ms_ >= 1000) {
     if (last_rate_ms_ > 0) {
       metrics_.jobs_per_second =
@@ -760,6 +761,52 @@ void Coordinator::UpdateMetrics(int64_t now) {
     last_rate_ms_ = now;
     last_rate_jobs_ = metrics_.jobs_completed;
   }
+}
+
+Status Coordinator::AddSamples(const std::string& sweep_id, const std::vector<uint32_t>& cells,
+                               uint32_t first_sample, uint32_t extra) {
+  auto it = sweep_index_.find(sweep_id);
+  if (it == sweep_index_.end()) return Status::NotFound("no sweep '" + sweep_id + "'");
+  SweepState& s = *sweeps_[it->second];
+  if (s.row.state == "cancelled" || s.row.state == "failed") {
+    return Status::FailedPrecondition("sweep " + sweep_id + " is " + s.row.state);
+  }
+  for (uint32_t c : cells) {
+    if (c >= s.layout.num_cells()) return Status::InvalidArgument("no cell " + std::to_string(c));
+  }
+  const std::vector<runner::Job> jobs =
+      runner::PlanExtraSamples(cells, first_sample, extra, options_.job_size);
+  for (const auto& j : jobs) {
+    if (s.job_index.count(j.id)) {
+      return Status::InvalidArgument("samples from " + std::to_string(first_sample) + " of cell " +
+                                     std::to_string(j.cell_begin) + " already exist");
+    }
+  }
+  if (!store_ok_) return Status::Unavailable(store_error_);
+  const bool in_tx = store_->in_transaction();
+  Status st = store_->Begin();
+  if (st.ok()) st = store_->ExtendSweep(sweep_id, jobs);
+  if (st.ok() && s.row.state == "complete") st = store_->SetSweepState(sweep_id, "running", 0);
+  if (st.ok() && !in_tx) st = store_->Commit();
+  if (!st.ok()) {
+    store_->Rollback();
+    SetStoreError(st);
+    return st;
+  }
+  if (s.row.state == "complete") {
+    s.row.state = "running";
+    s.row.finished_ms = 0;
+  }
+  for (const auto& j : jobs) {
+    JobState js;
+    js.job = j;
+    js.queued = true;
+    s.job_index[j.id] = s.jobs.size();
+    s.pending.push_back(s.jobs.size());
+    s.jobs.push_back(js);
+    s.row.trajectories_total += j.trajectories();
+  }
+  return Status::Ok();
 }
 
 CoordinatorMetrics Coordinator::snapshot() const {

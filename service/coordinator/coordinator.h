@@ -67,6 +67,7 @@ struct CoordinatorMetrics {
   bool store_ok = true;
   std::string store_error;
   uint64_t epoch = 0;
+  uint64_t dds_incompatible_qos = 0;  // readers that found a writer with incompatible QoS
 };
 
 class Coordinator {
@@ -78,6 +79,12 @@ class Coordinator {
   Status Start();
   /// One turn of the loop; waits up to `timeout_ms` for messages.
   void Step(int timeout_ms);
+
+  /// Adds samples [first_sample, first_sample + extra) to `cells` of a sweep (an adaptive
+  /// sampler refining boundary cells): new jobs with new ids, stored, then scheduled; a
+  /// complete sweep becomes running again. Fails for unknown or cancelled sweeps.
+  Status AddSamples(const std::string& sweep_id, const std::vector<uint32_t>& cells,
+                    uint32_t first_sample, uint32_t extra);
 
   /// A copy of the metrics (thread-safe).
   CoordinatorMetrics snapshot() const;

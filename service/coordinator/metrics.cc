@@ -46,6 +46,9 @@ std::string FormatPrometheus(const CoordinatorMetrics& m) {
          static_cast<double>(m.sweeps_submitted));
   Metric(out, "perch_store_errors_total", "counter", "Database operations that failed.",
          static_cast<double>(m.store_errors));
+  Metric(out, "perch_dds_incompatible_qos_total", "counter",
+         "Writers a reader could not match because of incompatible QoS.",
+         static_cast<double>(m.dds_incompatible_qos));
   out << "# HELP perch_rejected_messages_total Messages dropped, by reason.\n"
       << "# TYPE perch_rejected_messages_total counter\n";
   uint64_t total = 0;

@@ -349,6 +349,23 @@ Status Store::AddJobs(const std::string& sweep_id, const std::vector<runner::Job
   return Status::Ok();
 }
 
+Status Store::ExtendSweep(const std::string& sweep_id, const std::vector<runner::Job>& jobs) {
+  PERCH_RETURN_IF_ERROR(AddJobs(sweep_id, jobs));
+  uint64_t trajectories = 0;
+  for (const auto& j : jobs) trajectories += j.trajectories();
+  sqlite3_stmt* st = nullptr;
+  PERCH_RETURN_IF_ERROR(Prepare(
+      "UPDATE sweeps SET jobs_total = jobs_total + ?, trajectories_total = trajectories_total + ? "
+      "WHERE sweep_id = ?",
+      &st));
+  sqlite3_bind_int64(st, 1, static_cast<int64_t>(jobs.size()));
+  sqlite3_bind_int64(st, 2, static_cast<int64_t>(trajectories));
+  sqlite3_bind_text(st, 3, sweep_id.c_str(), -1, SQLITE_TRANSIENT);
+  const int rc = sqlite3_step(st);
+  sqlite3_finalize(st);
+  return rc == SQLITE_DONE ? Status::Ok() : Error("extend sweep");
+}
+
 Status Store::SetSweepState(const std::string& sweep_id, const std::string& state,
                             int64_t finished_ms, const std::string& error) {
   sqlite3_stmt* st = nullptr;

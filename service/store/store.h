@@ -66,6 +66,8 @@ class Store {
 
   Status InsertSweep(const SweepRow& sweep, const std::vector<runner::Job>& jobs);
   Status AddJobs(const std::string& sweep_id, const std::vector<runner::Job>& jobs);
+  /// Adds jobs to a stored sweep later (adaptive sampling): the jobs and the sweep's totals.
+  Status ExtendSweep(const std::string& sweep_id, const std::vector<runner::Job>& jobs);
   Status SetSweepState(const std::string& sweep_id, const std::string& state, int64_t finished_ms,
                        const std::string& error = "");
   StatusOr<std::vector<SweepRow>> LoadSweeps();

@@ -65,7 +65,11 @@ class DdsBus final : public Bus {
   Status Init(const BusOptions& o) {
     sender_ = o.sender_id;
     domain_ = dds_create_domain(o.domain, o.config_xml.c_str());
-    if (domain_ < 0) {
+    if (domain_ == DDS_RETCODE_PRECONDITION_NOT_MET) {
+      // Another bus of this process created the domain already: share it (with its
+      // configuration), and own only our participant.
+      domain_ = 0;
+    } else if (domain_ < 0) {
       return Status::Unavailable("DDS domain " + std::to_string(o.domain) +
                                  " could not be created: " + RetcodeText(domain_) +
                                  " (check the Cyclone configuration: interface names, XML)");
@@ -233,9 +237,10 @@ class DdsBus final : public Bus {
   // dds_delete can hang if the interface disappeared: give it two seconds, then leave it
   // (the process is exiting anyway).
   void Shutdown() {
-    if (domain_ <= 0) return;
-    const dds_entity_t domain = domain_;
+    const dds_entity_t domain = domain_ > 0 ? domain_ : participant_;
+    if (domain <= 0) return;
     domain_ = 0;
+    participant_ = 0;
     auto done = std::make_shared<std::promise<void>>();
     std::future<void> finished = done->get_future();
     std::thread([domain, done] {

@@ -71,6 +71,14 @@ def test(c):
     check(m["perch_store_ok"] == 1 and m["perch_workers_alive"] == 2, str(m))
     print("ok   cancel, watch exit codes, metrics")
 
+    # More than ten DDS participants on one host (the config raises MaxAutoParticipantIndex).
+    for i in range(3, 13):
+        c.start_worker(f"w{i}")
+    c.wait_workers(12)
+    r = c.perch("workers")
+    check("12 workers" in r.stdout, r.stdout)
+    print("ok   14 participants on one host (coordinator, 12 workers, a client)")
+
     r = c.perch("status", "no-such-sweep", check_rc=False)
     check(r.returncode == 2 and "no sweep 'no-such-sweep'" in r.stderr, r.stderr)
 
