@@ -12,6 +12,11 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 add_compile_options(-Wall -Wextra)
+# GCC 12 warns -Wrestrict inside std::string's operator+ when inlined at -O2 (GCC bug
+# 105329, a false positive in libstdc++'s char_traits); nothing in our code is involved.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wno-restrict>)
+endif()
 
 # ---------------------------------------------------------------------------------------
 # SUNDIALS: by default the -O2 build that deploy/setup.sh makes from Debian's own source
