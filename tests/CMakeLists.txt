@@ -43,3 +43,6 @@ foreach(t distributed worker_death coordinator_death two_hosts bad_input store_f
 endforeach()
 perch_test(coordinator_test SOURCES service/coordinator_test.cc
            LIBS perch_coordinator perch_service_client perch_cli_lib)
+
+add_subdirectory(deploy)
+add_subdirectory(security)

@@ -1,0 +1,1 @@
+# Tests of deploy/ (containers, Kubernetes, systemd): see tests/deploy/.

@@ -1,0 +1,1 @@
+# Tests of DDS Security (deploy/security/) with real processes.
