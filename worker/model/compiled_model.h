@@ -36,6 +36,7 @@ struct CompiledModel {
   double foam_normal_damping = 0;      // N s/m per pair
   double foam_tangential_damping = 0;  // N s/m per pair
   double foam_length = 0;              // m
+  double foam_damping_gain = 0;        // 1/m: damping b_f (1 + gain d) (hunt_crossley effect)
 
   // Wall contact at the collapsed mechanism.
   double wall_stiffness = 0;           // N/m
@@ -47,6 +48,7 @@ struct CompiledModel {
   double rebound_damping = 0;    // N s/m
 
   LimitSurfaceHolder limit_surface;
+  double load_fraction_gain = 1;  // pad load counted this many times (limit_scale effect)
   EffectSet effects;
   perch::v1::Solver solver;  // copied once; read only at set-up, never in the RHS
 

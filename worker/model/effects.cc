@@ -6,10 +6,15 @@
 #include <string>
 
 #include "perch/v1/model.pb.h"
+#include "perch/v1/options.pb.h"
 #include "worker/model/compiled_model.h"
 
 namespace perch::model {
 namespace {
+
+using google::protobuf::FieldDescriptor;
+
+constexpr double kPi = 3.14159265358979323846;
 
 // --- pad_slip ----------------------------------------------------------------------------
 // Section III-C: "a third failure mode was sometimes observed for high tangential
@@ -21,14 +26,6 @@ namespace {
 class PadSlip final : public Effect {
  public:
   std::string_view name() const override { return "pad_slip"; }
-  bool Configure(const perch::v1::Effects& fx, ActiveEffect* a) const override {
-    if (!fx.pad_slip().enabled()) return false;
-    a->params[0] = fx.pad_slip().max_travel();
-    if (!(a->params[0] > 0)) {
-      throw std::invalid_argument("effects.pad_slip.max_travel must be > 0 when enabled");
-    }
-    return true;
-  }
   int num_events() const override { return 1; }
   void Events(const ActiveEffect& a, const CompiledModel&, const Modes& modes, const State&,
               const Kinematics& kin, double* g) const override {
@@ -37,7 +34,8 @@ class PadSlip final : public Effect {
                : 1.0;
   }
   EffectEvent OnEvent(int, const ActiveEffect& a, const CompiledModel&, const Modes& modes,
-                      const State&, const Kinematics& kin, char* message, int cap) const override {
+                      const State&, const Kinematics& kin, char* message,
+                      int cap) const override {
     if (modes.phase != Phase::kEngaging) return {};
     std::snprintf(message, static_cast<size_t>(cap),
                   "pads slipped: the truss tip travelled %.1f mm along the surface before the "
@@ -47,10 +45,174 @@ class PadSlip final : public Effect {
   }
 };
 
+// --- latch_bounce ------------------------------------------------------------------------
+// The magnets of Fig. 4 catch the hinge; arriving too fast, the hinge bounces off the
+// magnet before it can hold. Decided at the latch from the mechanism's normal speed.
+class LatchBounce final : public Effect {
+ public:
+  std::string_view name() const override { return "latch_bounce"; }
+  bool AllowLatch(const ActiveEffect& a, const CompiledModel&, const State&,
+                  const Kinematics& kin, char* message, int cap) const override {
+    const double speed = -kin.v_mech.y();
+    if (speed <= a.params[0]) return true;
+    std::snprintf(message, static_cast<size_t>(cap),
+                  "no latch: the latch bounced open, collapse speed %.2f m/s above "
+                  "latch_bounce.max_speed %.2f m/s",
+                  speed, a.params[0]);
+    return false;
+  }
+};
+
+// --- truss_friction ----------------------------------------------------------------------
+// Coulomb friction in the sliding joints opposes the collapse with a constant force along
+// the normal (applied at M with the engagement spring, so it shows in the engagement
+// energy). The collapse only moves inwards until the latch or the turn-back event, so the
+// friction's sign never switches within a segment.
+class TrussFriction final : public Effect {
+ public:
+  std::string_view name() const override { return "truss_friction"; }
+  void AddForces(const ActiveEffect& a, const CompiledModel&, const Modes& modes, const State&,
+                 const Kinematics& kin, ForceBreakdown* f) const override {
+    if (modes.phase == Phase::kEngaging && kin.v_mech.y() < 0) {
+      f->collapse.y() += a.params[0];
+    }
+  }
+};
+
+// --- hunt_crossley -----------------------------------------------------------------------
+// The foam's damping coefficient b_f (1 + gain d / L_nf): compiled into the foam law, so
+// the contact events (opening at zero force) use it too. Still dissipative for d > 0.
+class HuntCrossley final : public Effect {
+ public:
+  std::string_view name() const override { return "hunt_crossley"; }
+  void Adjust(const ActiveEffect& a, CompiledModel* m) const override {
+    m->foam_damping_gain = a.params[0] / m->foam_length;
+  }
+};
+
+// --- limit_scale -------------------------------------------------------------------------
+// The limit surface shrunk by `scale`: the same as counting the load 1/scale times.
+class LimitScale final : public Effect {
+ public:
+  std::string_view name() const override { return "limit_scale"; }
+  void Adjust(const ActiveEffect& a, CompiledModel* m) const override {
+    m->load_fraction_gain /= a.params[0];
+  }
+};
+
+// --- peel_moment -------------------------------------------------------------------------
+// A pitched body pulls the pads with a moment about their edge; its effect on peeling is
+// modelled as the load fraction counted (1 + sensitivity |theta|) times, theta the body's
+// pitch to the surface at that instant.
+class PeelMoment final : public Effect {
+ public:
+  std::string_view name() const override { return "peel_moment"; }
+  double LoadFractionGain(const ActiveEffect& a, const State& s) const override {
+    return 1.0 + a.params[0] * std::min(std::fabs(s.theta), kPi);
+  }
+  double MaxLoadFractionGain(const ActiveEffect& a) const override {
+    return 1.0 + a.params[0] * kPi;
+  }
+};
+
+// --- rotor_thrust ------------------------------------------------------------------------
+// A constant thrust away from the surface along its normal: a force per unit mass like
+// gravity's normal component, so it enters as a change of the effective gravity (and the
+// energy bound stays valid).
+class RotorThrust final : public Effect {
+ public:
+  std::string_view name() const override { return "rotor_thrust"; }
+  void AdjustGravity(const ActiveEffect& a, const CompiledModel& m, Vec2* g) const override {
+    g->y() += a.params[0] / m.mass;
+  }
+};
+
+// --- sensor_mount ------------------------------------------------------------------------
+// The sensor reads the contact force through m x'' + c x' + k x = F: a second-order
+// low-pass (natural frequency f_n, damping ratio zeta, unit static gain), integrated with
+// the exact discrete solution for piecewise-linear input at the trace's sample rate
+// (bilinear transform with frequency pre-warping).
+class SensorMount final : public Effect {
+ public:
+  std::string_view name() const override { return "sensor_mount"; }
+  void FilterSensor(const ActiveEffect& a, double dt, double* normal, double* shear,
+                    int n) const override {
+    Filter(a.params[0], a.params[1], dt, normal, n);
+    Filter(a.params[0], a.params[1], dt, shear, n);
+  }
+
+ private:
+  static void Filter(double fn, double zeta, double dt, double* x, int n) {
+    if (n <= 0) return;
+    const double w = 2.0 / dt * std::tan(kPi * fn * dt);  // pre-warped rad/s
+    const double k = 2.0 / dt;
+    const double a0 = k * k + 2 * zeta * w * k + w * w;
+    const double b0 = w * w / a0, b1 = 2 * b0, b2 = b0;
+    const double a1 = (2 * w * w - 2 * k * k) / a0, a2 = (k * k - 2 * zeta * w * k + w * w) / a0;
+    double x1 = x[0], x2 = x[0], y1 = x[0], y2 = x[0];  // start at rest at the first value
+    for (int i = 0; i < n; ++i) {
+      const double xi = x[i];
+      const double yi = b0 * xi + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+      x2 = x1;
+      x1 = xi;
+      y2 = y1;
+      y1 = yi;
+      x[i] = yi;
+    }
+  }
+};
+
 const PadSlip kPadSlip;
-const Effect* const kRegistry[] = {&kPadSlip};
+const LatchBounce kLatchBounce;
+const TrussFriction kTrussFriction;
+const HuntCrossley kHuntCrossley;
+const LimitScale kLimitScale;
+const PeelMoment kPeelMoment;
+const RotorThrust kRotorThrust;
+const SensorMount kSensorMount;
+const Effect* const kRegistry[] = {&kPadSlip,     &kLatchBounce, &kTrussFriction, &kHuntCrossley,
+                                   &kLimitScale,  &kPeelMoment,  &kRotorThrust,   &kSensorMount};
 
 }  // namespace
+
+const FieldDescriptor* EffectField(std::string_view name) {
+  const auto* type = perch::v1::Effects::descriptor();
+  for (int i = 0; i < type->field_count(); ++i) {
+    const FieldDescriptor* f = type->field(i);
+    if (f->message_type()->options().GetExtension(perch::v1::effect_name) == name) return f;
+  }
+  return nullptr;
+}
+
+bool Effect::Configure(const perch::v1::Effects& effects, ActiveEffect* active) const {
+  const FieldDescriptor* field = EffectField(name());
+  if (field == nullptr) throw std::logic_error("effect without a message: " + std::string(name()));
+  const auto& msg = effects.GetReflection()->GetMessage(effects, field);
+  const auto* type = msg.GetDescriptor();
+  const auto* refl = msg.GetReflection();
+  if (!refl->GetBool(msg, type->FindFieldByName("enabled"))) return false;
+  int k = 0;
+  for (int i = 0; i < type->field_count(); ++i) {
+    const FieldDescriptor* f = type->field(i);
+    if (f->cpp_type() != FieldDescriptor::CPPTYPE_DOUBLE) continue;
+    const double v = refl->GetDouble(msg, f);
+    const auto& o = f->options();
+    if (!std::isfinite(v) || (o.HasExtension(perch::v1::min) && v < o.GetExtension(perch::v1::min)) ||
+        (o.HasExtension(perch::v1::max) && v > o.GetExtension(perch::v1::max))) {
+      throw std::invalid_argument("effects." + field->name() + "." + f->name() + " = " +
+                                  std::to_string(v) + " is outside its physical range");
+    }
+    active->params[static_cast<size_t>(k++)] = v;
+  }
+  return true;
+}
+
+bool Effect::changes_outcomes() const {
+  const FieldDescriptor* field = EffectField(name());
+  return field == nullptr ||
+         !field->message_type()->options().HasExtension(perch::v1::effect_changes_outcomes) ||
+         field->message_type()->options().GetExtension(perch::v1::effect_changes_outcomes);
+}
 
 int NumRegisteredEffects() { return static_cast<int>(std::size(kRegistry)); }
 const Effect& RegisteredEffect(int i) { return *kRegistry[i]; }
@@ -75,6 +237,7 @@ EffectSet ConfigureEffects(const perch::v1::Effects& effects) {
     set.items[set.count++] = active;
     set.num_events += e->num_events();
     set.adds_energy = set.adds_energy || e->adds_energy();
+    set.dynamic_gain = set.dynamic_gain || e->MaxLoadFractionGain(active) != 1.0;
   }
   return set;
 }

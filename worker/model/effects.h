@@ -17,6 +17,8 @@
 #include <array>
 #include <string_view>
 
+#include <google/protobuf/descriptor.h>
+
 #include "perch/v1/effects.pb.h"
 #include "worker/model/state.h"
 
@@ -38,6 +40,7 @@ struct EffectSet {
   int count = 0;
   bool adds_energy = false;  // true if any enabled effect can add mechanical energy
   int num_events = 0;        // total event functions
+  bool dynamic_gain = false;  // some effect's LoadFractionGain depends on the state
 };
 
 /// What an effect's event does when its function crosses zero.
@@ -54,13 +57,27 @@ class Effect {
   virtual ~Effect() = default;
   /// The name users write (equal to the message's (perch.v1.effect_name) option).
   virtual std::string_view name() const = 0;
-  /// Reads this effect's message out of `effects`; returns false when it is disabled.
-  virtual bool Configure(const perch::v1::Effects& effects, ActiveEffect* active) const = 0;
+  /// Reads this effect's message out of `effects` (its `enabled` flag and its numeric
+  /// parameters, in declaration order, into active->params); false when disabled. The
+  /// default finds the message by (perch.v1.effect_name) and checks nothing else.
+  virtual bool Configure(const perch::v1::Effects& effects, ActiveEffect* active) const;
+  /// False for effects that only change force traces (the schema's
+  /// (perch.v1.effect_changes_outcomes)).
+  bool changes_outcomes() const;
+
   /// Changes compiled parameters (called once in Compile()).
   virtual void Adjust(const ActiveEffect&, CompiledModel*) const {}
-  /// Adds forces and moments to `forces` (called in every right-hand-side evaluation).
+  /// Adds to the surface-frame acceleration that acts like gravity (a constant force per
+  /// unit mass: conservative, so the energy stop stays valid).
+  virtual void AdjustGravity(const ActiveEffect&, const CompiledModel&, Vec2* /*g*/) const {}
+  /// Adds forces and moments to `forces` before they are summed (called in every
+  /// right-hand-side evaluation). Forces on the truss go into forces->collapse.
   virtual void AddForces(const ActiveEffect&, const CompiledModel&, const Modes&, const State&,
                          const Kinematics&, ForceBreakdown*) const {}
+  /// Factor on the pad load fraction (> 1 makes the pads peel sooner) and its largest
+  /// value over any state (for the energy stop).
+  virtual double LoadFractionGain(const ActiveEffect&, const State&) const { return 1.0; }
+  virtual double MaxLoadFractionGain(const ActiveEffect&) const { return 1.0; }
   /// Number of event functions (at most kMaxEvents).
   virtual int num_events() const { return 0; }
   /// Writes num_events() event function values into g.
@@ -78,8 +95,12 @@ class Effect {
                           const Kinematics&, char* /*message*/, int /*cap*/) const {
     return true;
   }
-  /// True if the effect can add mechanical energy after the latch (e.g. rotor thrust).
+  /// True if the effect can add mechanical energy after the latch.
   virtual bool adds_energy() const { return false; }
+  /// Filters the sensor columns of a trace sampled every `dt` seconds (effects that only
+  /// change what the force sensor reads).
+  virtual void FilterSensor(const ActiveEffect&, double /*dt*/, double* /*normal*/,
+                            double* /*shear*/, int /*n*/) const {}
 };
 
 /// All effects Perch knows, in a stable order.
@@ -91,5 +112,8 @@ const Effect* FindEffect(std::string_view name);
 /// Builds the set of enabled effects. Throws std::invalid_argument if more than
 /// EffectSet::kMax are enabled.
 EffectSet ConfigureEffects(const perch::v1::Effects& effects);
+
+/// The Effects message field of an effect (by its name), or nullptr.
+const google::protobuf::FieldDescriptor* EffectField(std::string_view name);
 
 }  // namespace perch::model

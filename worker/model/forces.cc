@@ -41,17 +41,13 @@ void ComputeKinematics(const CompiledModel& m, const State& st, Kinematics* k) {
   }
 }
 
-void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& modes, const State& st,
-                   const Kinematics& k, ForceBreakdown* f) {
+void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& modes,
+                   const State& st, const Kinematics& k, ForceBreakdown* f) {
   f->gravity = m.mass * gravity;
-  f->total = f->gravity;
-  f->torque = 0;
 
   // Engagement spring F_C, acting on M along the normal while the truss collapses.
   if (modes.phase == Phase::kEngaging) {
     f->collapse = Vec2(0, m.collapse_stiffness * (m.stroke - k.p_mech.y()));
-    f->total += f->collapse;
-    f->torque += Cross(k.r_mech, f->collapse);
   } else {
     f->collapse.setZero();
   }
@@ -60,8 +56,6 @@ void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& mod
   for (int i = 0; i < 2; ++i) {
     if (m.foam_enabled && modes.foam_in[i]) {
       f->foam[i] = Vec2(-m.foam_tangential_damping * k.v_foam[i].x(), FoamNormalForce(m, k, i));
-      f->total += f->foam[i];
-      f->torque += Cross(k.r_foam[i], f->foam[i]);
     } else {
       f->foam[i].setZero();
     }
@@ -70,8 +64,6 @@ void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& mod
   // Wall on the collapsed mechanism.
   if (modes.wall_in) {
     f->wall = Vec2(-m.wall_tangential_damping * k.v_mech.x(), WallNormalForce(m, k));
-    f->total += f->wall;
-    f->torque += Cross(k.r_mech, f->wall);
   } else {
     f->wall.setZero();
   }
@@ -82,22 +74,52 @@ void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& mod
   if (modes.phase == Phase::kLatched) {
     const Vec2 r(k.p_mech.x() - modes.anchor_x, k.p_mech.y());
     f->rebound = -m.rebound_stiffness * r - m.rebound_damping * k.v_mech;
-    f->total += f->rebound;
-    f->torque += Cross(k.r_mech, f->rebound);
     f->pad_load = PadLoad{-f->rebound.x(), -f->rebound.y()};
   } else {
     f->rebound.setZero();
     f->pad_load = PadLoad{};
   }
 
+  // Effects add their forces (to the truss force, or at the centre of mass) before the sum.
   f->effect.setZero();
   f->effect_torque = 0;
   for (int i = 0; i < m.effects.count; ++i) {
     const ActiveEffect& a = m.effects.items[i];
     a.effect->AddForces(a, m, modes, st, k, f);
   }
-  f->total += f->effect;
-  f->torque += f->effect_torque;
+
+  f->total = f->gravity + f->collapse + f->foam[0] + f->foam[1] + f->wall + f->rebound + f->effect;
+  f->torque = Cross(k.r_mech, f->collapse + f->wall + f->rebound) + Cross(k.r_foam[0], f->foam[0]) +
+              Cross(k.r_foam[1], f->foam[1]) + f->effect_torque;
+}
+
+Vec2 EffectiveGravity(const CompiledModel& m, double surface_angle_rad) {
+  Vec2 g = GravityInSurfaceFrame(surface_angle_rad, m.gravity);
+  for (int i = 0; i < m.effects.count; ++i) {
+    const ActiveEffect& a = m.effects.items[i];
+    a.effect->AdjustGravity(a, m, &g);
+  }
+  return g;
+}
+
+double PadLoadFraction(const CompiledModel& m, const State& s, PadLoad load) {
+  double f = m.limit().LoadFraction(load) * m.load_fraction_gain;
+  if (m.effects.dynamic_gain) {
+    for (int i = 0; i < m.effects.count; ++i) {
+      const ActiveEffect& a = m.effects.items[i];
+      f *= a.effect->LoadFractionGain(a, s);
+    }
+  }
+  return f;
+}
+
+double MaxLoadFractionGain(const CompiledModel& m) {
+  double g = m.load_fraction_gain;
+  for (int i = 0; i < m.effects.count; ++i) {
+    const ActiveEffect& a = m.effects.items[i];
+    g *= a.effect->MaxLoadFractionGain(a);
+  }
+  return g;
 }
 
 double LatchedEnergy(const CompiledModel& m, const Vec2& gravity, const Modes& modes,
@@ -200,12 +222,14 @@ double SafeEnergyBound(const CompiledModel& m, const Vec2& gravity) {
   // with F0 = m g_N the static pad load and P the pitch potential (gravity of the body
   // about M plus foam springs), which only falls as r_y grows, so its value at the largest
   // r_y on the surface bounds it for every boundary point.
+  // Effects that count the load more (gain G) shrink the surface by 1/G about zero load.
   const Vec2 f0 = m.mass * gravity;
   const LimitSurface& ls = m.limit();
-  const double d = ls.DistanceLowerBound(PadLoad{f0.x(), f0.y()});
+  const double scale = 1.0 / MaxLoadFractionGain(m);
+  const double d = ls.DistanceLowerBound(PadLoad{f0.x(), f0.y()}, scale);
   double n_max = 0;
   for (int i = 0; i < ls.BoundarySize(); ++i) n_max = std::max(n_max, ls.BoundaryPoint(i).normal);
-  n_max += ls.BoundarySagitta();
+  n_max = (n_max + ls.BoundarySagitta()) * scale;
   const double r_y_max = n_max / m.rebound_stiffness;
   constexpr double kMargin = 1e-5;  // J, covers the pitch minimisation's tolerance
   return (d * d - f0.squaredNorm()) / (2.0 * m.rebound_stiffness) +

@@ -24,12 +24,26 @@ namespace perch::model {
 /// Gravity acceleration in the surface frame for surface inclination phi [rad].
 Vec2 GravityInSurfaceFrame(double surface_angle_rad, double g);
 
+/// Gravity plus any constant force per unit mass an effect adds (rotor_thrust): what the
+/// simulator integrates and the energy stop bounds.
+Vec2 EffectiveGravity(const CompiledModel& m, double surface_angle_rad);
+
+/// The pad load's fraction of the limit surface, with the effects that count it more
+/// (limit_scale, peel_moment). 1 = the pads peel.
+double PadLoadFraction(const CompiledModel& m, const State& s, PadLoad load);
+/// The largest factor PadLoadFraction() can apply over any state.
+double MaxLoadFractionGain(const CompiledModel& m);
+
 /// Contact-point geometry and velocities for `state`.
 void ComputeKinematics(const CompiledModel& m, const State& state, Kinematics* kin);
 
-/// Normal force foam pair i would exert if in contact (k_f d + b_f ddot), N.
+/// Normal force foam pair i would exert if in contact (k_f d + b_f (1 + g d) ddot), N; g is
+/// zero unless the hunt_crossley effect is on.
 inline double FoamNormalForce(const CompiledModel& m, const Kinematics& kin, int i) {
-  return m.foam_stiffness * kin.foam_delta[i] + m.foam_normal_damping * kin.foam_delta_rate[i];
+  const double d = kin.foam_delta[i];
+  return m.foam_stiffness * d +
+         m.foam_normal_damping * (1.0 + m.foam_damping_gain * std::max(d, 0.0)) *
+             kin.foam_delta_rate[i];
 }
 /// Normal force the wall would exert on the collapsed mechanism if in contact, N.
 inline double WallNormalForce(const CompiledModel& m, const Kinematics& kin) {

@@ -31,12 +31,14 @@ double LineDistance(PadLoad p, PadLoad a, PadLoad b) {
 
 }  // namespace
 
-double LimitSurface::DistanceLowerBound(PadLoad from) const {
+double LimitSurface::DistanceLowerBound(PadLoad from, double scale) const {
   double d = std::numeric_limits<double>::infinity();
   for (int i = 0; i + 1 < boundary_size_; ++i) {
-    d = std::min(d, SegmentDistance(from, boundary_[i], boundary_[i + 1]));
+    const PadLoad a{scale * boundary_[i].shear, scale * boundary_[i].normal};
+    const PadLoad b{scale * boundary_[i + 1].shear, scale * boundary_[i + 1].normal};
+    d = std::min(d, SegmentDistance(from, a, b));
   }
-  return std::max(0.0, d - sagitta_);
+  return std::max(0.0, d - scale * sagitta_);
 }
 
 // ---------------------------------------------------------------------------------------

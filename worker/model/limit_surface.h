@@ -52,9 +52,9 @@ class LimitSurface {
   /// True when the region is convex (the energy bound needs it).
   bool convex() const { return convex_; }
 
-  /// Largest distance from `from` to which the whole boundary is at least that far: a
-  /// lower bound on dist(from, boundary), exact up to BoundarySagitta().
-  double DistanceLowerBound(PadLoad from) const;
+  /// A lower bound on the distance from `from` to the boundary scaled by `scale` about zero
+  /// load (exact up to scale x BoundarySagitta()).
+  double DistanceLowerBound(PadLoad from, double scale = 1.0) const;
 
  protected:
   std::array<PadLoad, kMaxBoundaryPoints> boundary_{};

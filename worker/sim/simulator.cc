@@ -208,7 +208,7 @@ int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
         ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta, model::WallNormalForce(m, kin));
     ForceBreakdown f;
     model::ComputeForces(m, run->gravity, md, st, kin, &f);
-    const double fraction = m.limit().LoadFraction(f.pad_load);
+    const double fraction = model::PadLoadFraction(m, st, f.pad_load);
     g[kLimit] = 1.0 - fraction;
     sample.load_fraction = fraction;
     sample.pad_force = std::hypot(f.pad_load.shear, std::max(f.pad_load.normal, 0.0));
@@ -444,7 +444,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
   run = RunContext{};
   run.model = &m;
   run.figures = &fig;
-  run.gravity = model::GravityInSurfaceFrame(sc.surface_angle_deg * kDegToRad, m.gravity);
+  run.gravity = model::EffectiveGravity(m, sc.surface_angle_deg * kDegToRad);
   const perch::v1::Solver& solver = m.solver;
 
   // --- Initial state: the lowest point of the vehicle (truss tip or a foam tip) is
@@ -496,7 +496,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     Kinematics kin;
     model::ComputeKinematics(m, ts.state, &kin);
     model::ComputeForces(m, run.gravity, md, ts.state, kin, &ts.forces);
-    ts.load_fraction = m.limit().LoadFraction(ts.forces.pad_load);
+    ts.load_fraction = model::PadLoadFraction(m, ts.state, ts.forces.pad_load);
     const Vec2 contact = ts.forces.collapse + ts.forces.foam[0] + ts.forces.foam[1] +
                          ts.forces.wall + ts.forces.rebound;
     ts.sensor_normal = contact.y();
