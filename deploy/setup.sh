@@ -24,6 +24,7 @@ PACKAGES=(
   libsqlite3-dev sqlite3 libyaml-cpp-dev librandom123-dev libboost-math-dev
   libnlopt-cxx-dev libnlopt-dev libcairo2-dev libcpp-httplib-dev
   iproute2 procps openssl python3
+  python3-yaml yamllint docker-compose systemd
 )
 
 log() { printf '[setup] %s\n' "$*"; }
