@@ -31,7 +31,8 @@ fail() { echo "cyclone-config.sh: $*" >&2; exit 2; }
   fail "PERCH_MAX_PARTICIPANT_INDEX='$max_index' must be a number from 1 to 120"
 
 peers=()
-for p in ${PERCH_PEERS//,/ }; do
+peer_list=${PERCH_PEERS:-}
+for p in ${peer_list//,/ }; do
   [[ "$p" =~ ^[A-Za-z0-9._:-]+$ ]] ||
     fail "PERCH_PEERS: '$p' is not a host name or address (separate peers with commas)"
   peers+=("$p")

@@ -75,7 +75,8 @@ fi
 wait_s=${PERCH_WAIT_FOR_PEERS:-0}
 if [ "$wait_s" != 0 ]; then
   [[ "$wait_s" =~ ^[0-9]+$ ]] || fail "PERCH_WAIT_FOR_PEERS='$wait_s' must be whole seconds"
-  for p in ${PERCH_PEERS//,/ }; do
+  peer_list=${PERCH_PEERS:-}
+  for p in ${peer_list//,/ }; do
     deadline=$((SECONDS + wait_s))
     until getent hosts "$p" >/dev/null; do
       [ "$SECONDS" -lt "$deadline" ] ||
@@ -90,7 +91,8 @@ if [ "$role" = worker ] && [ -n "${PERCH_PEERS:-}" ]; then
   run_dir=${PERCH_RUN_DIR:-/tmp/perch}
   mkdir -p "$run_dir"
   : >"$run_dir/peers.resolved"
-  for p in ${PERCH_PEERS//,/ }; do
+  peer_list=${PERCH_PEERS:-}
+  for p in ${peer_list//,/ }; do
     addr=$(getent hosts "$p" | awk '{print $1; exit}') || addr=""
     [ -n "$addr" ] && echo "$p $addr" >>"$run_dir/peers.resolved"
   done
