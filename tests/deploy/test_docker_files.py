@@ -68,8 +68,9 @@ def dockerfile_builds_then_slims():
     check(entry and re.search(r'"(/[^"]+)"', entry[0]).group(1) in targets, f"ENTRYPOINT {entry} is not copied in")
     user = [a for i, a in runtime if i == "USER"]
     check(user and user[-1] not in ("root", "0"), "runtime runs as root")
-    ignore = open(os.path.join(DOCKER, "Dockerfile.dockerignore")).read().split()
-    check("build-*" in ignore and ".git" in ignore, "build trees are not kept out of the context")
+    ignore = [l.strip() for l in open(os.path.join(DOCKER, "Dockerfile.dockerignore")) if not l.startswith("#")]
+    check("build-*" in ignore and "build" in ignore, "build trees are not kept out of the context")
+    check(".git" not in ignore, ".git is needed in the context: the binaries name their commit")
 
 
 def runtime_packages_cover_the_binaries():
