@@ -42,6 +42,18 @@ std::string RetcodeText(dds_return_t rc) {
   return std::string(dds_strretcode(rc)) + " (" + std::to_string(rc) + ")";
 }
 
+// DDS Security (deploy/security/README.md) refuses an entity with NOT_ALLOWED_BY_SECURITY:
+// say which permission of this identity's permissions document is missing.
+std::string SecurityHint(dds_return_t rc, const std::string& missing) {
+  if (rc != DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) return "";
+  return ": this identity's permissions document does not " + missing +
+         " (its grant in permissions.p7s; deploy/security/README.md)";
+}
+
+std::string PartitionText(const std::string& partition) {
+  return partition.empty() ? " (default partition)" : " in partition \"" + partition + "\"";
+}
+
 dds_qos_t* MakeQos(const TopicSpec& spec, bool writer) {
   dds_qos_t* q = dds_create_qos();
   dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
@@ -64,6 +76,7 @@ class DdsBus final : public Bus {
 
   Status Init(const BusOptions& o) {
     sender_ = o.sender_id;
+    secured_ = o.config_xml.find("<Security>") != std::string::npos;
     domain_ = dds_create_domain(o.domain, o.config_xml.c_str());
     if (domain_ == DDS_RETCODE_PRECONDITION_NOT_MET) {
       // Another bus of this process created the domain already: share it (with its
@@ -76,17 +89,14 @@ class DdsBus final : public Bus {
     }
     participant_ = dds_create_participant(o.domain, nullptr, nullptr);
     if (participant_ < 0) {
-      return Status::Unavailable("DDS participant: " + RetcodeText(participant_));
-    }
-    for (int i = 0; i < kNumTopics; ++i) {
-      dds_qos_t* q = MakeQos(kTopics[i], false);
-      topics_[i] =
-          dds_create_topic(participant_, &perch_dds_Frame_desc, kTopics[i].name, q, nullptr);
-      dds_delete_qos(q);
-      if (topics_[i] < 0) {
-        return Status::Unavailable(std::string("DDS topic ") + kTopics[i].name + ": " +
-                                   RetcodeText(topics_[i]));
+      std::string hint;
+      if (secured_) {
+        hint = ": DDS Security refused this identity (certificate expired, not yet valid or not "
+               "signed by the IdentityCA, wrong private key, permissions or governance not "
+               "signed by the PermissionsCA or not granting domain " +
+               std::to_string(o.domain) + "; Cyclone's message above says which)";
       }
+      return Status::Unavailable("DDS participant: " + RetcodeText(participant_) + hint);
     }
     waitset_ = dds_create_waitset(participant_);
     if (waitset_ < 0) return Status::Unavailable("DDS waitset: " + RetcodeText(waitset_));
@@ -94,16 +104,22 @@ class DdsBus final : public Bus {
       const TopicSpec& spec = kTopics[static_cast<int>(s.topic)];
       dds_qos_t* sq = dds_create_qos();
       if (!s.partition.empty()) dds_qset_partition1(sq, s.partition.c_str());
+      dds_entity_t topic = 0;
+      if (Status st = TopicEntity(s.topic, &topic); !st.ok()) {
+        dds_delete_qos(sq);
+        return st;
+      }
       const dds_entity_t sub = dds_create_subscriber(participant_, sq, nullptr);
       dds_delete_qos(sq);
       if (sub < 0) return Status::Unavailable("DDS subscriber: " + RetcodeText(sub));
       dds_qos_t* rq = MakeQos(spec, false);
-      const dds_entity_t reader =
-          dds_create_reader(sub, topics_[static_cast<int>(s.topic)], rq, nullptr);
+      const dds_entity_t reader = dds_create_reader(sub, topic, rq, nullptr);
       dds_delete_qos(rq);
       if (reader < 0) {
         return Status::Unavailable(std::string("DDS reader on ") + spec.name + ": " +
-                                   RetcodeText(reader));
+                                   RetcodeText(reader) +
+                                   SecurityHint(reader, std::string("allow subscribe on ") +
+                                                            spec.name + PartitionText(s.partition)));
       }
       // Incompatible QoS silently does not match: count it.
       dds_set_status_mask(reader, DDS_REQUESTED_INCOMPATIBLE_QOS_STATUS);
@@ -211,19 +227,57 @@ class DdsBus final : public Bus {
       return Status::Ok();
     }
     const TopicSpec& spec = kTopics[static_cast<int>(topic)];
+    dds_entity_t topic_entity = 0;
+    if (Status st = TopicEntity(topic, &topic_entity); !st.ok()) return st;
     dds_qos_t* pq = dds_create_qos();
     if (!partition.empty()) dds_qset_partition1(pq, partition.c_str());
     const dds_entity_t pub = dds_create_publisher(participant_, pq, nullptr);
     dds_delete_qos(pq);
     if (pub < 0) return Status::Unavailable("DDS publisher: " + RetcodeText(pub));
     dds_qos_t* wq = MakeQos(spec, true);
-    const dds_entity_t w = dds_create_writer(pub, topics_[static_cast<int>(topic)], wq, nullptr);
+    const dds_entity_t w = dds_create_writer(pub, topic_entity, wq, nullptr);
     dds_delete_qos(wq);
     if (w < 0) {
-      return Status::Unavailable(std::string("DDS writer on ") + spec.name + ": " + RetcodeText(w));
+      return Status::Unavailable(std::string("DDS writer on ") + spec.name + ": " + RetcodeText(w) +
+                                 SecurityHint(w, std::string("allow publish on ") + spec.name +
+                                                     PartitionText(partition)));
     }
     writers[partition] = w;
     *out = w;
+    // With DDS Security a new writer matches readers it already knows only after the crypto
+    // tokens of both endpoints were exchanged (a round trip); a volatile sample written
+    // before that is lost (e.g. a worker's first results). Wait for the first match, a
+    // bounded time: no reader at all just means nobody listens yet.
+    if (secured_ && !spec.transient_local) {
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+      dds_publication_matched_status_t st{};
+      while ((dds_get_publication_matched_status(w, &st) != 0 || st.current_count == 0) &&
+             std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+    }
+    return Status::Ok();
+  }
+
+  // Topics are created when first used, not all at start: with DDS Security a topic can be
+  // created only if the permissions name it, and each role's permissions name only the
+  // topics it uses (least privilege). Called from Init and under mu_.
+  Status TopicEntity(Topic topic, dds_entity_t* out) {
+    const int i = static_cast<int>(topic);
+    if (topics_[i] <= 0) {
+      dds_qos_t* q = MakeQos(kTopics[i], false);
+      const dds_entity_t t =
+          dds_create_topic(participant_, &perch_dds_Frame_desc, kTopics[i].name, q, nullptr);
+      dds_delete_qos(q);
+      if (t < 0) {
+        return Status::Unavailable(std::string("DDS topic ") + kTopics[i].name + ": " +
+                                   RetcodeText(t) +
+                                   SecurityHint(t, std::string("name topic ") + kTopics[i].name +
+                                                       " in any publish or subscribe rule"));
+      }
+      topics_[i] = t;
+    }
+    *out = topics_[i];
     return Status::Ok();
   }
 
@@ -251,6 +305,7 @@ class DdsBus final : public Bus {
   }
 
   uint64_t sender_ = 0;
+  bool secured_ = false;  // the configuration enables DDS Security
   dds_entity_t domain_ = 0;
   dds_entity_t participant_ = 0;
   dds_entity_t waitset_ = 0;
