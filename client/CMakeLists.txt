@@ -16,8 +16,25 @@ add_library(perch_plot STATIC
 target_include_directories(perch_plot PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_plot PUBLIC perch_envelope perch_common PkgConfig::CAIRO)
 
+# The model-discrepancy workflow: designs, synthetic trials, prediction, fits, reports.
+find_package(NLopt 2.7 CONFIG REQUIRED HINTS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/nlopt_cxx)
+add_library(perch_calibration STATIC
+  calibration/calibrate.cc
+  calibration/design.cc
+  calibration/fit.cc
+  calibration/likelihood.cc
+  calibration/predictor.cc
+  calibration/report.cc
+  calibration/synth.cc
+  calibration/traces.cc
+)
+target_include_directories(perch_calibration PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(perch_calibration PUBLIC perch_sim perch_runner perch_envelope perch_plot
+                      perch_common NLopt::nlopt_cxx nlohmann_json::nlohmann_json)
+
 # The `perch` command line.
 add_library(perch_cli_lib STATIC
+  cli/calibration_commands.cc
   cli/envelope_commands.cc
   cli/model_loading.cc
   cli/progress.cc
@@ -31,6 +48,9 @@ add_library(perch_cli_lib STATIC
 target_include_directories(perch_cli_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_cli_lib PUBLIC perch_sim perch_runner perch_envelope perch_plot
                       perch_common perch_service_client CLI11::CLI11 nlohmann_json::nlohmann_json)
+# The calibration library uses the CLI's model and sweep loading; the CLI uses calibration.
+target_link_libraries(perch_calibration PUBLIC perch_cli_lib)
+target_link_libraries(perch_cli_lib PUBLIC perch_calibration)
 
 add_executable(perch cli/main.cc)
 target_link_libraries(perch PRIVATE perch_cli_lib)

@@ -5,6 +5,7 @@ set(PERCH_PROTOS
   perch/v1/model.proto
   perch/v1/sweep.proto
   perch/v1/service.proto
+  perch/v1/calibration.proto
 )
 add_library(perch_proto STATIC)
 target_sources(perch_proto PRIVATE ${PERCH_PROTOS})

@@ -4,6 +4,7 @@
 #include <exception>
 
 #include "build_info.h"
+#include "client/cli/calibration_commands.h"
 #include "client/cli/envelope_commands.h"
 #include "client/cli/run_command.h"
 #include "client/cli/service_commands.h"
@@ -20,6 +21,9 @@ int main(int argc, char** argv) {
   perch::cli::AddRunCommand(app, &exit_code);
   perch::cli::AddEnvelopeCommand(app, &exit_code);
   perch::cli::AddCompareCommand(app, &exit_code);
+  perch::cli::AddEffectsCommand(app, &exit_code);
+  perch::cli::AddSynthCommand(app, &exit_code);
+  perch::cli::AddCalibrateCommand(app, &exit_code);
   perch::cli::AddSubmitCommand(app, &exit_code);
   perch::cli::AddStatusCommand(app, &exit_code);
   perch::cli::AddWatchCommand(app, &exit_code);

@@ -78,6 +78,10 @@ struct MeasuredPoint {
   double tangential_velocity = 0;
   int k = 0;
   int n = 0;
+  /// Calibration's discrepancy map: the deviance residual of k/n against the model (NaN
+  /// for none). When set, the marker gets a ring coloured by it (red: fewer successes than
+  /// predicted, blue: more; full colour at |r| >= 3) and the label shows it.
+  double residual = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// 95% Wilson score interval for k of n (n > 0).

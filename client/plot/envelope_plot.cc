@@ -339,6 +339,21 @@ void MeasuredMarker(cairo_t* cr, double x, double y, int k, int n) {
   cairo_stroke(cr);
 }
 
+/// A ring under a measured marker coloured by its deviance residual: red where the trials
+/// succeeded less often than predicted, blue where more often; strength min(|r| / 3, 1).
+void ResidualRing(cairo_t* cr, double x, double y, double r) {
+  constexpr double kPi = std::numbers::pi;
+  const double s = std::min(std::fabs(r) / 3.0, 1.0);
+  cairo_new_path(cr);
+  cairo_arc(cr, x, y, kMarkerRadius + 4, 0, 2 * kPi);
+  if (r < 0) {
+    cairo_set_source_rgb(cr, 1, 1 - 0.85 * s, 1 - 0.85 * s);
+  } else {
+    cairo_set_source_rgb(cr, 1 - 0.85 * s, 1 - 0.6 * s, 1);
+  }
+  cairo_fill(cr);
+}
+
 /// The dashed style of the base boundary: a white underlay and dark dashes on top.
 void StrokeBaseBoundary(cairo_t* cr) {
   cairo_set_line_cap(cr, CAIRO_LINE_CAP_BUTT);
@@ -491,9 +506,15 @@ void DrawPanel(cairo_t* cr, const Envelope& env, const PlotOptions& options, int
     if (PanelOfConfiguration(env, m.configuration) != p) continue;
     const double x = g.X(m.normal_velocity), y = g.Y(m.tangential_velocity);
     if (!std::isfinite(x) || !std::isfinite(y)) continue;
+    if (std::isfinite(m.residual)) ResidualRing(cr, x, y, m.residual);
     MeasuredMarker(cr, x, y, m.k, m.n);
     // "k/n" right of the marker, or left of it where it would cross the frame.
-    const std::string label = std::to_string(m.k) + "/" + std::to_string(m.n);
+    std::string label = std::to_string(m.k) + "/" + std::to_string(m.n);
+    if (std::isfinite(m.residual)) {
+      char r[16];
+      std::snprintf(r, sizeof r, " r%+.1f", m.residual);
+      label += r;
+    }
     const double gap = kMarkerRadius + 3;
     if (x + gap + BoldTextWidth(cr, label, kFontTicks) > g.right - 2) {
       HaloText(cr, x - gap, y + 4, label, kFontTicks, 1);

@@ -1,0 +1,38 @@
+// `perch calibrate`: where do the model and measured trials disagree, which library effect
+// explains it, and how much better is the model with it (client/calibration/CALIBRATION.md
+// has the method, the decision rule and its measured error rates).
+//
+// Thread-safety: Calibrate() runs its own threads; call it from one thread.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/util/status.h"
+#include "perch/v1/sweep.pb.h"
+
+namespace perch::calibration {
+
+struct CalibrateOptions {
+  std::string measured;    // trials CSV
+  std::string model_file;  // model YAML overlay ("" = the paper's model)
+  std::string out_dir;
+  perch::v1::LauncherScatter scatter;  // the launcher's scatter (1 sigma)
+  int samples = 64;                    // Monte Carlo samples per condition
+  uint64_t seed = 1;
+  int threads = 2;
+  std::vector<std::string> candidates;  // effects to try ("" = the whole library)
+  bool score_only = false;              // score the model as given: no fitting
+  int bootstrap = 200;                  // parametric-bootstrap replicates for fit tests
+  bool envelopes = true;                // before/after envelopes and the discrepancy map
+};
+
+/// Runs the workflow and writes DIR/{calibration.json, report.md, model.yaml, ...}.
+/// Returns calibration.json's content. `log` receives progress lines.
+StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& options,
+                                   const std::function<void(const std::string&)>& log);
+
+}  // namespace perch::calibration

@@ -1,0 +1,223 @@
+#include "client/calibration/fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <nlopt.hpp>
+
+#include "perch/v1/options.pb.h"
+#include "worker/model/effects.h"
+
+namespace perch::calibration {
+namespace {
+
+constexpr int kScreenPoints = 9;
+
+config::FieldPath MustResolve(const std::string& dotted) {
+  auto p = config::ResolveDoublePath(perch::v1::Model::descriptor(), dotted);
+  if (!p.ok()) throw std::logic_error(p.status().message());
+  return std::move(p).value();
+}
+
+FreeParameter Make(const std::string& name, const std::vector<std::string>& paths, double lo,
+                   double hi, double start, const std::string& unit) {
+  FreeParameter p;
+  p.name = name;
+  p.unit = unit;
+  for (const auto& s : paths) p.paths.push_back(MustResolve(s));
+  p.lo = lo;
+  p.hi = hi;
+  p.start = std::clamp(start, lo, hi);
+  p.log_scale = lo > 0 && hi / lo >= 10;
+  return p;
+}
+
+}  // namespace
+
+double FreeParameter::ToUnit(double v) const {
+  if (log_scale) return std::log(v / lo) / std::log(hi / lo);
+  return (v - lo) / (hi - lo);
+}
+
+double FreeParameter::FromUnit(double u) const {
+  u = std::clamp(u, 0.0, 1.0);
+  // Clamped: exp(log()) round-off must not step outside the schema's range.
+  if (log_scale) return std::clamp(lo * std::exp(u * std::log(hi / lo)), lo, hi);
+  return std::clamp(lo + u * (hi - lo), lo, hi);
+}
+
+ModelPatch Candidate::Patch(const std::vector<double>& values) const {
+  ModelPatch patch;
+  if (!effect.empty()) patch.enable.push_back(effect);
+  for (size_t i = 0; i < params.size(); ++i) {
+    for (const auto& path : params[i].paths) patch.values.emplace_back(path, values[i]);
+  }
+  return patch;
+}
+
+// Nuisance ranges: Section III-B tuned k_w and b_w to the force data; we let the fit move
+// them over a factor 2 in stiffness and +-40% in damping around the model's values (the
+// paper's 1e4 N/m and our 27 N s/m, ASSUMPTIONS.md), wide enough to absorb a mis-tuned
+// wall, narrow enough that the wall cannot impersonate every effect.
+std::vector<FreeParameter> NuisanceParameters(const perch::v1::Model& base) {
+  const double k = base.wall().stiffness(), b = base.wall().normal_damping();
+  return {Make("wall.stiffness", {"wall.stiffness"}, k / 2, k * 2, k, "N/m"),
+          Make("wall.damping", {"wall.normal_damping", "wall.tangential_damping"}, b * 0.6,
+               b * 1.4, b, "N s/m")};
+}
+
+Candidate BaselineCandidate(const perch::v1::Model& base) {
+  Candidate c;
+  c.params = NuisanceParameters(base);
+  return c;
+}
+
+Candidate EffectCandidate(const std::string& effect, const perch::v1::Model& base) {
+  Candidate c;
+  c.effect = effect;
+  const auto* field = model::EffectField(effect);
+  if (field == nullptr) throw std::invalid_argument("unknown effect " + effect);
+  const auto* type = field->message_type();
+  for (int i = 0; i < type->field_count(); ++i) {
+    const auto* f = type->field(i);
+    if (f->cpp_type() != google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) continue;
+    const auto& o = f->options();
+    c.params.push_back(Make(effect + "." + f->name(),
+                            {"effects." + field->name() + "." + f->name()},
+                            o.GetExtension(perch::v1::min), o.GetExtension(perch::v1::max),
+                            o.GetExtension(perch::v1::typical), o.GetExtension(perch::v1::unit)));
+  }
+  c.num_effect_params = static_cast<int>(c.params.size());
+  for (auto& p : NuisanceParameters(base)) c.params.push_back(std::move(p));
+  return c;
+}
+
+StatusOr<FitResult> Fitter::Evaluate(const Candidate& c, const std::vector<double>& values,
+                                     const std::vector<int>* subset) {
+  auto predicted = predictor_->Predict(c.Patch(values), subset);
+  if (!predicted.ok()) return predicted.status();
+  ++evaluations_;
+  FitResult r;
+  r.values = values;
+  r.predicted = std::move(predicted).value();
+  r.lapse = FitLapse(*observed_, r.predicted, predictor_->samples(), subset);
+  r.log_likelihood = LogLikelihood(*observed_, r.predicted, predictor_->samples(), r.lapse, subset);
+  r.evaluations = 1;
+  return r;
+}
+
+StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
+                                const std::vector<int>* subset, bool screen, int max_evaluations,
+                          double screen_reference) {
+  const size_t n = c.params.size();
+  FitResult best;
+  Status error = Status::Ok();
+  int count = 0;
+  auto eval = [&](const std::vector<double>& values) -> double {
+    auto r = Evaluate(c, values, subset);
+    ++count;
+    if (!r.ok()) {
+      error = r.status();
+      return -1e300;
+    }
+    const double ll = r->log_likelihood;
+    if (ll > best.log_likelihood) best = std::move(r).value();
+    return ll;
+  };
+  // 1. Screening along the effect's first parameter.
+  if (screen && c.num_effect_params > 0) {
+    const double start_ll = screen_reference;
+    const FreeParameter& p = c.params[0];
+    for (int i = 0; i < kScreenPoints; ++i) {
+      std::vector<double> v = start;
+      v[0] = p.FromUnit(static_cast<double>(i) / (kScreenPoints - 1));
+      eval(v);
+      if (!error.ok()) return error;
+    }
+    start = best.values;
+    // The grid includes the effect's weak end (the baseline, nested): if no point beats
+    // `start` by a log-likelihood unit, the effect has nothing to offer and the local
+    // search would only chase Monte Carlo noise.
+    if (best.log_likelihood < start_ll + 1.0) max_evaluations = 0;
+  } else {
+    eval(start);
+    if (!error.ok()) return error;
+  }
+  // 2. Subplex in the unit cube from the best point so far.
+  if (max_evaluations > 0) {
+    nlopt::opt opt(nlopt::LN_SBPLX, static_cast<unsigned>(n));
+    opt.set_lower_bounds(std::vector<double>(n, 0.0));
+    opt.set_upper_bounds(std::vector<double>(n, 1.0));
+    opt.set_maxeval(max_evaluations);
+    opt.set_xtol_abs(1e-3);
+    opt.set_initial_step(std::vector<double>(n, 0.08));
+    struct Ctx {
+      const Candidate* c;
+      decltype(eval)* f;
+    } ctx{&c, &eval};
+    opt.set_max_objective(
+        [](unsigned m, const double* u, double*, void* data) -> double {
+          auto* k = static_cast<Ctx*>(data);
+          std::vector<double> v(m);
+          for (unsigned i = 0; i < m; ++i) v[i] = k->c->params[i].FromUnit(u[i]);
+          return (*k->f)(v);
+        },
+        &ctx);
+    std::vector<double> u(n);
+    for (size_t i = 0; i < n; ++i) u[i] = c.params[i].ToUnit(start[i]);
+    double value = 0;
+    try {
+      opt.optimize(u, value);
+    } catch (const std::exception&) {
+      // Subplex stops with roundoff or forced-stop errors on flat objectives: the best
+      // point evaluated so far is kept either way.
+    }
+    if (!error.ok()) return error;
+  }
+  best.evaluations = count;
+  return best;
+}
+
+void Fitter::Interval(const Candidate& c, const FitResult& fit, int index,
+                      const std::vector<int>* subset, double* lo, double* hi) {
+  const FreeParameter& p = c.params[static_cast<size_t>(index)];
+  const double target = fit.log_likelihood - 1.92;
+  const double u0 = p.ToUnit(fit.values[static_cast<size_t>(index)]);
+  auto ll_at = [&](double u) {
+    std::vector<double> v = fit.values;
+    v[static_cast<size_t>(index)] = p.FromUnit(u);
+    auto r = Evaluate(c, v, subset);
+    return r.ok() ? r->log_likelihood : -1e300;
+  };
+  for (int side = -1; side <= 1; side += 2) {
+    // Step out in 0.06 unit steps until the log-likelihood drops below the target, then
+    // bisect three times.
+    double inside = u0, outside = u0;
+    bool found = false;
+    for (int k = 1; k <= 16; ++k) {
+      const double u = std::clamp(u0 + side * 0.06 * k, 0.0, 1.0);
+      if (ll_at(u) < target) {
+        outside = u;
+        found = true;
+        break;
+      }
+      inside = u;
+      if (u == 0.0 || u == 1.0) break;
+    }
+    if (found) {
+      for (int b = 0; b < 3; ++b) {
+        const double mid = (inside + outside) / 2;
+        (ll_at(mid) < target ? outside : inside) = mid;
+      }
+    }
+    (side < 0 ? *lo : *hi) = p.FromUnit(found ? (inside + outside) / 2 : inside);
+  }
+}
+
+double Aicc(double ll, int k, int n) {
+  const double corr = n - k - 1 > 0 ? 2.0 * k * (k + 1) / (n - k - 1) : 0;
+  return -2 * ll + 2 * k + corr;
+}
+
+}  // namespace perch::calibration

@@ -1,0 +1,220 @@
+#include "client/calibration/synth.h"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numeric>
+
+#include <boost/math/special_functions/erf.hpp>
+
+#include "client/calibration/traces.h"
+#include "perch/v1/options.pb.h"
+#include "worker/model/compiled_model.h"
+#include "worker/model/effects.h"
+#include "worker/runner/sampler.h"
+#include "worker/runner/sweep.h"
+
+namespace perch::calibration {
+namespace {
+
+constexpr uint32_t kStreamLapse = 1000;
+constexpr uint32_t kStreamWear = 1001;
+constexpr uint32_t kStreamOrder = 1002;
+constexpr uint32_t kStreamNoise = 1003;
+
+double StandardNormal(double u) { return -std::sqrt(2.0) * boost::math::erfc_inv(2.0 * u); }
+
+std::string DirectoryOf(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? "." : path.substr(0, slash);
+}
+
+// `target` relative to directory `dir` when it lies below it, else absolute-or-as-given.
+std::string RelativeTo(const std::string& dir, const std::string& target) {
+  const std::string prefix = dir + "/";
+  if (target.rfind(prefix, 0) == 0) return target.substr(prefix.size());
+  if (dir == ".") return target;
+  return target;
+}
+
+}  // namespace
+
+Status ParseEffectSetting(const std::string& text, ModelPatch* patch) {
+  const size_t eq = text.find('=');
+  const std::string key = text.substr(0, eq);
+  const size_t dot = key.find('.');
+  const std::string name = key.substr(0, dot);
+  const auto* field = model::EffectField(name);
+  if (field == nullptr) {
+    std::string known;
+    for (int i = 0; i < model::NumRegisteredEffects(); ++i) {
+      known += std::string(i ? ", " : "") + std::string(model::RegisteredEffect(i).name());
+    }
+    return Status::InvalidArgument("--effect " + text + ": unknown effect '" + name +
+                                   "' (known: " + known + ")");
+  }
+  patch->enable.push_back(name);
+  if (eq == std::string::npos) return Status::Ok();
+  const auto* type = field->message_type();
+  const google::protobuf::FieldDescriptor* param = nullptr;
+  if (dot == std::string::npos) {
+    for (int i = 0; i < type->field_count() && param == nullptr; ++i) {
+      if (type->field(i)->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) {
+        param = type->field(i);
+      }
+    }
+  } else {
+    param = type->FindFieldByName(key.substr(dot + 1));
+  }
+  if (param == nullptr || param->cpp_type() != google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) {
+    std::string known;
+    for (int i = 0; i < type->field_count(); ++i) {
+      if (type->field(i)->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) {
+        known += (known.empty() ? "" : ", ") + type->field(i)->name();
+      }
+    }
+    return Status::InvalidArgument("--effect " + text + ": " + name + " has no parameter '" +
+                                   key.substr(dot + 1) + "' (its parameters: " + known + ")");
+  }
+  char* end = nullptr;
+  const std::string value_text = text.substr(eq + 1);
+  const double value = std::strtod(value_text.c_str(), &end);
+  if (value_text.empty() || *end != '\0' || !std::isfinite(value)) {
+    return Status::InvalidArgument("--effect " + text + ": '" + value_text + "' is not a number");
+  }
+  const auto& o = param->options();
+  if ((o.HasExtension(perch::v1::min) && value < o.GetExtension(perch::v1::min)) ||
+      (o.HasExtension(perch::v1::max) && value > o.GetExtension(perch::v1::max))) {
+    return Status::InvalidArgument("--effect " + text + ": " + name + "." + param->name() +
+                                   " must lie in [" + std::to_string(o.GetExtension(perch::v1::min)) +
+                                   ", " + std::to_string(o.GetExtension(perch::v1::max)) + "] " +
+                                   o.GetExtension(perch::v1::unit));
+  }
+  auto path = config::ResolveDoublePath(perch::v1::Model::descriptor(),
+                                        "effects." + field->name() + "." + param->name());
+  if (!path.ok()) return path.status();
+  patch->values.emplace_back(std::move(path).value(), value);
+  return Status::Ok();
+}
+
+StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions& options,
+                                  const std::string& out_csv) {
+  if (!(options.wear >= 0 && options.wear <= 1)) {
+    return Status::InvalidArgument("--wear must lie in [0, 1] (0 = no wear)");
+  }
+  ModelPatch hidden;
+  for (const std::string& e : options.effects) PERCH_RETURN_IF_ERROR(ParseEffectSetting(e, &hidden));
+  const auto& d = design.design;
+  const int per = d.trials_per_condition();
+
+  // Models and conditions in the predictor's terms; its samples are the trials.
+  std::vector<perch::v1::Model> models;
+  std::vector<Condition> conditions;
+  std::vector<std::string> grippers;
+  for (int c = 0; c < design.resolved.configurations_size(); ++c) {
+    perch::v1::Model m = design.resolved.configurations(c).resolved_model();
+    PERCH_RETURN_IF_ERROR(ApplyPatch(hidden, &m));
+    PERCH_RETURN_IF_ERROR(config::ValidateRanges(m).WithContext("hidden effects"));
+    models.push_back(std::move(m));
+    grippers.push_back(d.configurations(c).gripper().empty()
+                           ? (models.back().gripper().preset().empty() ? std::string("dry-adhesive") : models.back().gripper().preset())
+                           : d.configurations(c).gripper());
+  }
+  for (const DesignCondition& dc : design.conditions) {
+    const auto& cfg = design.resolved.configurations(dc.configuration);
+    Condition k;
+    k.model = dc.configuration;
+    k.configuration = cfg.name();
+    double angle = 90, pitch = 0;
+    runner::BuiltInConfiguration(cfg.name(), &angle, &pitch);
+    k.surface_angle = cfg.has_surface_angle() ? cfg.surface_angle() : angle;
+    k.pitch = cfg.has_pitch() ? cfg.pitch() : pitch;
+    k.normal_velocity = dc.normal_velocity;
+    k.tangential_velocity = dc.tangential_velocity;
+    conditions.push_back(k);
+  }
+  Predictor predictor(models, conditions, d.scatter(), options.seed, per, 2);
+  auto outcomes = predictor.Outcomes(ModelPatch{});
+  if (!outcomes.ok()) return outcomes.status();
+
+  // Flight order: all trials sorted by a uniform key.
+  struct Flight {
+    int condition, trial;
+    double key;
+  };
+  std::vector<Flight> order;
+  for (size_t c = 0; c < conditions.size(); ++c) {
+    for (int j = 0; j < per; ++j) {
+      order.push_back({static_cast<int>(c), j,
+                       runner::UniformDraw(options.seed, static_cast<uint32_t>(c),
+                                           static_cast<uint32_t>(j), kStreamOrder)});
+    }
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [](const Flight& a, const Flight& b) { return a.key < b.key; });
+
+  if (!options.traces_dir.empty()) {
+    ::mkdir(options.traces_dir.c_str(), 0755);
+    struct stat st{};
+    if (::stat(options.traces_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+      return Status::IoError(options.traces_dir + ": cannot create the traces directory");
+    }
+  }
+  std::FILE* f = std::fopen(out_csv.c_str(), "w");
+  if (f == nullptr) return Status::IoError(out_csv + ": cannot write the trials file");
+  std::fprintf(f, "# perch synth: design %s, seed %llu, %d trials per condition\n",
+               d.name().c_str(), static_cast<unsigned long long>(options.seed), per);
+  std::fprintf(f, "trial,configuration,surface_angle_deg,pitch_deg,gripper,normal_velocity_m_s,"
+                  "tangential_velocity_m_s,outcome,trace\n");
+  SynthSummary summary;
+  sim::Simulator simulator;
+  std::vector<model::CompiledModel> compiled;
+  for (const auto& m : models) compiled.push_back(model::Compile(m));
+  const double n_total = static_cast<double>(order.size());
+  for (size_t r = 0; r < order.size(); ++r) {
+    const Flight& fl = order[r];
+    const auto c = static_cast<uint32_t>(fl.condition);
+    const auto j = static_cast<uint32_t>(fl.trial);
+    const Condition& k = conditions[c];
+    int cls = (*outcomes)[c * static_cast<size_t>(per) + j];
+    const bool lapse = runner::UniformDraw(options.seed, c, j, kStreamLapse) < d.lapse();
+    if (lapse) {
+      cls = kUnknownClass;
+    } else if (cls == 0 && options.wear > 0 && n_total > 1 &&
+               runner::UniformDraw(options.seed, c, j, kStreamWear) <
+                   options.wear * static_cast<double>(r) / (n_total - 1)) {
+      cls = 3;  // worn pads let go: pad_failure
+    }
+    const int id = static_cast<int>(r) + 1;
+    std::string trace_field;
+    if (!options.traces_dir.empty() && !lapse) {
+      TraceRecorder rec(1e-3);
+      const sim::Result res = simulator.RunWithTrace(compiled[static_cast<size_t>(k.model)],
+                                                     predictor.scenario(c, j), &rec, 1e-3);
+      ForceTrace& t = rec.trace();
+      FixTraceWindow(kTraceWindow, res.outcome == sim::Outcome::kSuccess, &t);
+      ApplySensorEffects(models[static_cast<size_t>(k.model)], &t);
+      for (size_t i = 0; i < t.normal.size(); ++i) {
+        const auto idx = static_cast<uint32_t>(2 * i);
+        t.normal[i] += d.sensor_noise() * StandardNormal(runner::UniformDraw(options.seed, c, j, kStreamNoise, idx));
+        t.shear[i] += d.sensor_noise() * StandardNormal(runner::UniformDraw(options.seed, c, j, kStreamNoise, idx + 1));
+      }
+      SensorFilter(&t);
+      const std::string path = options.traces_dir + "/" + std::to_string(id) + ".csv";
+      PERCH_RETURN_IF_ERROR(WriteTrace(path, t));
+      trace_field = RelativeTo(DirectoryOf(out_csv), path);
+      ++summary.traces;
+    }
+    std::fprintf(f, "%d,%s,%.4f,%.4f,%s,%.4f,%.4f,%s,%s\n", id, k.configuration.c_str(),
+                 k.surface_angle, k.pitch, grippers[static_cast<size_t>(k.model)].c_str(),
+                 k.normal_velocity, k.tangential_velocity, ClassName(cls), trace_field.c_str());
+    ++summary.trials;
+    ++summary.by_class[static_cast<size_t>(cls)];
+  }
+  if (std::fclose(f) != 0) return Status::IoError(out_csv + ": write failed (disk full?)");
+  return summary;
+}
+
+}  // namespace perch::calibration
