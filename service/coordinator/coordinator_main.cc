@@ -57,7 +57,8 @@ int RunBackup(const std::string& db, const std::string& dest) {
     return BackupError(db + ": no such database (give --db the coordinator's database file)");
   }
   if (fs::exists(dest, ec) && fs::equivalent(db, dest, ec)) {
-    return BackupError(dest + ": the backup would overwrite the database itself; name another file");
+    return BackupError(dest +
+                       ": the backup would overwrite the database itself; name another file");
   }
   sqlite3* src = nullptr;
   if (sqlite3_open_v2(db.c_str(), &src, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
@@ -75,8 +76,8 @@ int RunBackup(const std::string& db, const std::string& dest) {
   const std::string partial = dest + ".partial";
   fs::remove(partial, ec);
   sqlite3* out = nullptr;
-  if (sqlite3_open_v2(partial.c_str(), &out, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
-                      nullptr) != SQLITE_OK) {
+  if (sqlite3_open_v2(partial.c_str(), &out, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
+      SQLITE_OK) {
     const std::string msg = out ? sqlite3_errmsg(out) : "out of memory";
     sqlite3_close(out);
     sqlite3_close(src);
@@ -96,7 +97,8 @@ int RunBackup(const std::string& db, const std::string& dest) {
     // A self-contained file: no -wal beside it to lose when the copy is moved or archived.
     sqlite3_exec(out, "PRAGMA journal_mode=DELETE", nullptr, nullptr, nullptr);
     const std::string check = QueryText(out, "PRAGMA quick_check");
-    if (check != "ok") msg = "the copy fails quick_check: " + (check.empty() ? sqlite3_errmsg(out) : check);
+    if (check != "ok")
+      msg = "the copy fails quick_check: " + (check.empty() ? sqlite3_errmsg(out) : check);
   }
   const std::string sweeps = QueryText(out, "SELECT COUNT(*) FROM sweeps");
   const std::string results = QueryText(out, "SELECT COUNT(*) FROM results");
@@ -110,8 +112,9 @@ int RunBackup(const std::string& db, const std::string& dest) {
     fs::remove(partial, ec);
     return BackupError(dest + ": backup of " + db + " failed: " + msg);
   }
-  std::printf("perch-coordinator: backup of %s written to %s (schema version %s, %s sweeps, %s results)\n",
-              db.c_str(), dest.c_str(), version.c_str(), sweeps.c_str(), results.c_str());
+  std::printf(
+      "perch-coordinator: backup of %s written to %s (schema version %s, %s sweeps, %s results)\n",
+      db.c_str(), dest.c_str(), version.c_str(), sweeps.c_str(), results.c_str());
   return 0;
 }
 }  // namespace

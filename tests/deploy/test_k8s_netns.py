@@ -88,6 +88,10 @@ def test(c):
         for ns in (na, nb):
             subprocess.run(["ip", "netns", "del", ns], capture_output=True)
         shutil.rmtree(etc_b, ignore_errors=True)
+        try:
+            os.rmdir("/etc/netns")  # only if this test created it and nothing else is there
+        except OSError:
+            pass
 
 
 if __name__ == "__main__":
