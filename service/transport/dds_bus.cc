@@ -104,10 +104,14 @@ class DdsBus final : public Bus {
       const TopicSpec& spec = kTopics[static_cast<int>(s.topic)];
       dds_qos_t* sq = dds_create_qos();
       if (!s.partition.empty()) dds_qset_partition1(sq, s.partition.c_str());
-      dds_entity_t topic = 0;
-      if (Status st = TopicEntity(s.topic, &topic); !st.ok()) {
+      const dds_entity_t topic = TopicEntity(s.topic);
+      if (topic < 0) {
         dds_delete_qos(sq);
-        return st;
+        return Status::Unavailable(std::string("DDS reader on ") + spec.name + " (its topic): " +
+                                   RetcodeText(topic) +
+                                   SecurityHint(topic, std::string("allow subscribe on ") +
+                                                           spec.name + PartitionText(s.partition) +
+                                                           ", no rule even names the topic"));
       }
       const dds_entity_t sub = dds_create_subscriber(participant_, sq, nullptr);
       dds_delete_qos(sq);
@@ -227,8 +231,14 @@ class DdsBus final : public Bus {
       return Status::Ok();
     }
     const TopicSpec& spec = kTopics[static_cast<int>(topic)];
-    dds_entity_t topic_entity = 0;
-    if (Status st = TopicEntity(topic, &topic_entity); !st.ok()) return st;
+    const dds_entity_t topic_entity = TopicEntity(topic);
+    if (topic_entity < 0) {
+      return Status::Unavailable(std::string("DDS writer on ") + spec.name + " (its topic): " +
+                                 RetcodeText(topic_entity) +
+                                 SecurityHint(topic_entity, std::string("allow publish on ") +
+                                                                spec.name + PartitionText(partition) +
+                                                                ", no rule even names the topic"));
+    }
     dds_qos_t* pq = dds_create_qos();
     if (!partition.empty()) dds_qset_partition1(pq, partition.c_str());
     const dds_entity_t pub = dds_create_publisher(participant_, pq, nullptr);
@@ -260,25 +270,20 @@ class DdsBus final : public Bus {
   }
 
   // Topics are created when first used, not all at start: with DDS Security a topic can be
-  // created only if the permissions name it, and each role's permissions name only the
-  // topics it uses (least privilege). Called from Init and under mu_.
-  Status TopicEntity(Topic topic, dds_entity_t* out) {
+  // created only if a rule of the permissions names it, and each role's permissions name
+  // only the topics it uses (least privilege). Returns the topic or Cyclone's error (< 0).
+  // Called from Init and under mu_.
+  dds_entity_t TopicEntity(Topic topic) {
     const int i = static_cast<int>(topic);
     if (topics_[i] <= 0) {
       dds_qos_t* q = MakeQos(kTopics[i], false);
       const dds_entity_t t =
           dds_create_topic(participant_, &perch_dds_Frame_desc, kTopics[i].name, q, nullptr);
       dds_delete_qos(q);
-      if (t < 0) {
-        return Status::Unavailable(std::string("DDS topic ") + kTopics[i].name + ": " +
-                                   RetcodeText(t) +
-                                   SecurityHint(t, std::string("name topic ") + kTopics[i].name +
-                                                       " in any publish or subscribe rule"));
-      }
+      if (t < 0) return t;
       topics_[i] = t;
     }
-    *out = topics_[i];
-    return Status::Ok();
+    return topics_[i];
   }
 
   void CountIncompatible(dds_entity_t reader) {

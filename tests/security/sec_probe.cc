@@ -4,7 +4,7 @@
 // (to be given jobs), publishes forged results for a sweep, and reports what it saw as one
 // JSON line on stdout:
 //   {"created":true,"epoch":0,"received":{"perch_coordinator":0,...},
-//    "matched":{"perch_results":false,...},"published":{"perch_results":20,...},
+//    "published":{"perch_results":20,...},
 //    "publish_errors":0,"first_error":""}
 // With --publish TOPIC it only opens the bus (no readers) and tries to publish one message
 // on TOPIC: {"created":true,"topic":"...","published":false,"error":"..."} (least privilege).
@@ -168,20 +168,12 @@ int main(int argc, char** argv) {
       next_status = now + std::chrono::milliseconds(500);
     }
   }
-  std::map<std::string, bool> matched;
-  for (Topic t : {Topic::kWorkerStatus, Topic::kResults, Topic::kRequests}) {
-    matched[perch::service::TopicName(t)] = (*bus)->WaitForReader(t, "", 0);
-  }
+  // (No "matched" report: the probe's own readers would match its writers. Whether the
+  // coordinator got anything is read from its metrics and database instead.)
   std::string out = "{\"created\":true,\"epoch\":" + std::to_string(epoch) + ",\"received\":{";
   bool first = true;
   for (const auto& [k, v] : received) {
     out += (first ? "\"" : ",\"") + k + "\":" + std::to_string(v);
-    first = false;
-  }
-  out += "},\"matched\":{";
-  first = true;
-  for (const auto& [k, v] : matched) {
-    out += (first ? "\"" : ",\"") + k + "\":" + (v ? "true" : "false");
     first = false;
   }
   out += "},\"published\":{";

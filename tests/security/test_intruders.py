@@ -18,6 +18,7 @@ something."""
 
 import json
 import os
+import re
 import shutil
 import time
 import urllib.request
@@ -39,7 +40,7 @@ def forged_identity(c, pki, rogue):
     d = os.path.join(c.tmp, "forged")
     os.makedirs(d)
     ours, theirs = f"{pki}/identities/client-1", f"{rogue}/identities/client-1"
-    for f in ("cert.pem", "key.pem", "ca.pem"):
+    for f in ("cert.pem", "key.pem", "ca.pem", "crl.pem"):
         shutil.copy(f"{ours}/{f}", d)
     shutil.copy(f"{theirs}/permissions.p7s", d)
     shutil.copy(f"{theirs}/governance.p7s", d)
@@ -71,7 +72,6 @@ def check_locked_out(name, r):
     check(r["created"], f"{name}: its participant was not even created: {r}")
     got = {k: v for k, v in r["received"].items() if v}
     check(not got, f"{name} received samples: {got}")
-    check(not any(r["matched"].values()), f"{name}: a writer matched: {r['matched']}")
     check(r["published"].get("perch_results", 0) >= 10 and r["publish_errors"] == 0,
           f"{name} did not manage to publish locally (the test proves nothing): {r}")
 
@@ -100,14 +100,30 @@ def test(c):
         alive.append(c.metrics().get("perch_workers_alive", 0))
         time.sleep(0.25)
     reports = {name: finish_probe(p) for name, p in procs.items()}
-    running, pct = c.status(sid, config=client)
+    m1 = c.metrics()  # before any client of ours asks anything again
     for name, r in reports.items():
         check_locked_out(name, r)
     check(max(alive) == 1, f"an intruder was counted as a worker: workers alive {sorted(set(alive))}")
-    sent = sum(r["published"].get("perch_results", 0) for r in reports.values())
-    print(f"ok   3 intruders ran 6 s during the sweep ({running} {pct:.0f}% after them): "
-          f"0 samples received, 0 writers matched, {sent} forged results published, "
-          "never counted as workers")
+    # Their status requests are well-formed: one that arrived would have been answered.
+    check(m1["perch_requests_total"] == m0["perch_requests_total"],
+          f"the coordinator handled intruders' requests: {m0['perch_requests_total']} -> "
+          f"{m1['perch_requests_total']}")
+    check(rejected(m1) == rejected(m0) == 0, f"rejected messages moved: {rejected(m0)} -> {rejected(m1)}")
+    sent = {n: r["published"].get("perch_results", 0) for n, r in reports.items()}
+    asked = sum(r["published"].get("perch_requests", 0) for r in reports.values())
+    # What Cyclone refused. In a handshake only the replier checks the other's certificate
+    # and logs it, and which side replies depends on the GUIDs: look at both sides (our
+    # coordinator and worker, the intruder). A participant without security is not answered
+    # at all (allow_unauthenticated_participants false) and leaves no line.
+    ours = c.coordinator.tail(100000) + "\n" + c.procs[1].tail(100000)
+    refusals = {name: _refusals(ours, reports[name]["stderr"], kind)
+                for name, kind in (("rogue", "certificate"), ("forged", "permissions"))}
+    check(all(refusals.values()), f"Cyclone logged no refusal of an intruder: {refusals}")
+    running, pct = c.status(sid, config=client)
+    print(f"ok   3 intruders ran 6 s during the sweep ({running} {pct:.0f}% after them): 0 samples "
+          f"received; forged results published {sent}, {asked} status requests: the coordinator "
+          f"handled 0 requests, rejected 0 messages, never counted them as workers; Cyclone "
+          f"logged refusals {refusals}")
 
     tampered = probe(c, tampered_identity(c, pki), "--seconds", "1")
     check(not tampered["created"] and tampered["rc"] == 1, f"tampered permissions: {tampered}")
@@ -121,7 +137,7 @@ def test(c):
     w = c.watch(sid, config=client)
     check(w.returncode == 0, f"watch: {w.returncode} {w.stdout}")
     m = c.metrics()
-    check(rejected(m) == rejected(m0) == 0, f"rejected messages moved: {rejected(m0)} -> {rejected(m)}")
+    check(rejected(m) == 0, f"rejected messages: {rejected(m)}")
     check(m["perch_results_duplicate_total"] == 0, str(m))
     jobs = 756 // 4
     check(m["perch_jobs_completed_total"] == jobs, f"jobs completed {m['perch_jobs_completed_total']}")
@@ -138,7 +154,7 @@ def test(c):
           "worker-1, envelope identical to perch run")
 
     # Control: the same probe against a plain coordinator and worker on this domain.
-    port = c.metrics_port + 100
+    port = 19067  # (metrics ports of the security tests: 19060-19069)
     c.start("plain-coordinator", [f"{c.bin}/perch-coordinator", "--db", os.path.join(c.tmp, "plain.sqlite"),
                                   "--metrics-port", str(port)], config=plain_config(c))
     c.start("plain-worker", [f"{c.bin}/perch-worker", "--threads", "1", "--name", "plain-w"],
@@ -151,15 +167,33 @@ def test(c):
 
     c.wait_until("plain coordinator and worker", lambda: _try(plain_metrics).get("perch_workers_alive", 0) >= 1, 30)
     psid = c.perch("submit", sweep, config=plain_config(c)).stdout.strip()
+    before = plain_metrics()["perch_requests_total"]
     r = probe(c, plain_config(c), "--sweep", psid, "--first-cell", "752", "--cells", "4",
               "--samples", str(SAMPLES), "--seconds", "4", "--forge", "40")
     check(r["received"]["perch_coordinator"] >= 1 and r["received"]["perch_sweeps"] >= 1
-          and r["received"]["perch_assignments"] >= 1 and r["matched"]["perch_results"],
+          and r["received"]["perch_assignments"] >= 1,
           f"control probe saw too little of a plain service: {r}")
     pm = c.wait_until("rejections counted", lambda: (lambda m: m if rejected(m) > 0 else None)(plain_metrics()), 10)
-    print(f"ok   control: against a plain coordinator the probe reads {json.dumps(r['received'])} "
-          f"and {int(rejected(pm))} of its messages are rejected")
+    check(pm["perch_requests_total"] - before >= r["published"]["perch_requests"] - 1,
+          f"the plain coordinator handled {pm['perch_requests_total'] - before} of the probe's "
+          f"{r['published']['perch_requests']} requests")
+    reasons = {k: int(v) for k, v in pm.items() if k.startswith("perch_rejected") and "all" not in k}
+    print(f"ok   control: against a plain coordinator the probe reads {json.dumps(r['received'])}, "
+          f"{int(rejected(pm))} of its messages are rejected ({reasons}), "
+          f"{int(pm['perch_requests_total'] - before)} of its requests handled")
     c.perch("cancel", psid, config=plain_config(c))
+
+
+# Cyclone 0.10's lines for a certificate of another CA ("Begin handshake reply failed:
+# Certificate not valid: ... unable to get local issuer certificate") and for permissions
+# signed by another CA ("Could not get remote participant ... permissions ... PKCS7_verify").
+REFUSAL = {"certificate": re.compile(r"handshake.*failed.*(unable to get local issuer|Certificate not valid)"),
+           "permissions": re.compile(r"remote participant .* permissions|PKCS7|not allowed")}
+
+
+def _refusals(ours, theirs, kind):
+    """Cyclone's refusal lines of one kind, in our processes' logs and the intruder's."""
+    return sum(1 for line in (ours + "\n" + theirs).splitlines() if REFUSAL[kind].search(line))
 
 
 def _try(f):
