@@ -2,12 +2,16 @@
 """Distributed throughput, side by side with embedded (issue: the service's speed).
 
   PERCH_BIN=build/bin PERCH_SRC=. python3 bench/distributed_bench.py [--repeat N]
+  PERCH_BIN=build/bin PERCH_SRC=. python3 bench/distributed_bench.py --security [--repeat N]
 
 1. The same sweep embedded (`perch run --threads 2`) and distributed (coordinator + 2
    single-thread workers on loopback), interleaved, medians of N: the ratio.
 2. The scheduler alone: workers that answer jobs without simulating (--bench-null-jobs),
    one-cell jobs: jobs per second through the coordinator and SQLite.
 3. Throughput against job size (cells per job) on the real sweep: the default's basis.
+4. (--security, instead of 1-3) The cost of DDS Security: the same sweep on a plain service
+   and on a secured one (deploy/security/make-lab-pki.sh defaults: encrypted RTPS messages,
+   submessages and payloads), coordinator + the same workers each, interleaved, medians.
 Times are the coordinator's own (submit to complete, from its database), not polling.
 """
 
@@ -15,6 +19,7 @@ import argparse
 import os
 import re
 import statistics
+import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "service"))
@@ -36,12 +41,50 @@ def sweep_seconds(c, sid):
     return (fin - sub) / 1000.0
 
 
-def run_distributed(c, path, *extra):
-    sid = c.submit(path, *extra)
-    w = c.watch(sid)
+def run_distributed(c, path, *extra, config=None):
+    sid = c.submit(path, *extra, config=config)
+    w = c.watch(sid, config=config)
     if w.returncode != 0:
         raise RuntimeError(f"watch {sid}: {w.returncode} {w.stderr}")
     return sweep_seconds(c, sid)
+
+
+def security_cost(args):
+    """Plain (domain 64) and secured (domain 65) services side by side, both running all the
+    time, sweeps interleaved; loopback-only configs on both (the secured ones from
+    deploy/security/secure-loopback.xml.in)."""
+    plain, sec = Cluster("bench-plain", 64), Cluster("bench-secure", 65)
+    try:
+        pki = os.path.join(sec.tmp, "pki")
+        subprocess.run(["bash", os.path.join(sec.src, "deploy", "security", "make-lab-pki.sh"), pki,
+                        "--workers", str(args.workers)], check=True, capture_output=True, timeout=300)
+        cfg = lambda name: os.path.join(pki, "identities", name, "cyclonedds.xml")
+        plain.start_coordinator()
+        sec.start_coordinator(config=cfg("coordinator"))
+        for i in range(1, args.workers + 1):
+            plain.start_worker(f"w{i}")
+            sec.start_worker(f"worker-{i}", config=cfg(f"worker-{i}"))
+        plain.wait_workers(args.workers)
+        sec.wait_workers(args.workers)
+        sweep = plain.write_sweep("sweep.yaml", SWEEP.format(samples=args.samples))
+        trajectories = 756 * args.samples
+        extra = ["--cells-per-job", str(args.cells_per_job)] if args.cells_per_job else []
+        times = {"plain": [], "secured": []}
+        for _ in range(args.repeat):
+            times["plain"].append(run_distributed(plain, sweep, *extra))
+            times["secured"].append(run_distributed(sec, sweep, *extra, config=cfg("client-1")))
+        p, s = statistics.median(times["plain"]), statistics.median(times["secured"])
+        print(f"sweep: 756 cells x {args.samples} samples = {trajectories} trajectories, "
+              f"{args.cells_per_job or 'default'} cells per job, coordinator + {args.workers} "
+              f"single-thread workers, {args.repeat} interleaved repeats (medians)")
+        for name, t in times.items():
+            m = statistics.median(t)
+            print(f"{name:8s}: {trajectories / m:9.0f} traj/s ({m:.2f} s; runs "
+                  f"{', '.join(f'{x:.2f}' for x in t)} s)")
+        print(f"secured / plain throughput: {p / s * 100:.1f}%")
+    finally:
+        sec.stop_all()
+        plain.stop_all()
 
 
 def main():
@@ -49,7 +92,15 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--samples", type=int, default=200)
     ap.add_argument("--null-jobs", type=int, default=20000)
+    ap.add_argument("--security", action="store_true",
+                    help="only the secured-vs-plain comparison (domains 64, 65)")
+    ap.add_argument("--workers", type=int, default=2, help="workers per service (--security)")
+    ap.add_argument("--cells-per-job", type=int, default=None,
+                    help="job size of the --security sweeps (default: the coordinator's)")
     args = ap.parse_args()
+    if args.security:
+        security_cost(args)
+        return
     c = Cluster("bench", 44)
     try:
         c.start_coordinator()
