@@ -33,6 +33,7 @@ die() { echo "make-lab-pki.sh: $*" >&2; exit 2; }
 here=$(cd "$(dirname "$0")" && pwd)
 
 [[ $# -ge 1 ]] || die "usage: make-lab-pki.sh OUTDIR [options] (see the header of this script)"
+if [[ $1 == -h || $1 == --help ]]; then sed -n '2,28p' "$0"; exit 0; fi
 out=$1; shift
 [[ $out != -* ]] || die "the first argument is the output directory"
 
@@ -51,7 +52,11 @@ custom_topics=0 gov_option=""
 plugin_dir=${PERCH_DDS_SECURITY_PLUGIN_DIR:-/usr/lib/x86_64-linux-gnu/libddsc0debian}
 
 while [[ $# -gt 0 ]]; do
-  [[ $1 == -h || $1 == --help || $# -ge 2 ]] || die "$1 needs a value"
+  case $1 in
+    --workers|--clients|--coordinators|--days|--domains|--data-protection|--rtps-protection|\
+    --org|--template|--revoke|--not-before|--not-after|--publish|--subscribe)
+      [[ $# -ge 2 ]] || die "$1 needs a value" ;;
+  esac
   case $1 in
     --workers)
       if [[ $2 =~ ^[0-9]+$ ]]; then workers=$(seq -f "worker-%g" 1 "$2" | tr '\n' ' '); else workers=$2; fi
