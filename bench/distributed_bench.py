@@ -18,6 +18,7 @@ Times are the coordinator's own (submit to complete, from its database), not pol
 import argparse
 import os
 import re
+import shutil
 import statistics
 import subprocess
 import sys
@@ -85,6 +86,8 @@ def security_cost(args):
     finally:
         sec.stop_all()
         plain.stop_all()
+        for c in (plain, sec):  # the lab PKI's keys are in there
+            shutil.rmtree(c.tmp, ignore_errors=True)
 
 
 def main():
