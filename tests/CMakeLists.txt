@@ -24,9 +24,26 @@ perch_test(local_run_test SOURCES worker/runner/local_run_test.cc LIBS perch_cli
 perch_test(sweep_loader_test SOURCES client/sweep/sweep_loader_test.cc LIBS perch_cli_lib)
 perch_test(envelope_test SOURCES client/envelope/envelope_test.cc LIBS perch_envelope)
 perch_test(envelope_plot_test SOURCES client/plot/envelope_plot_test.cc LIBS perch_plot)
+perch_test(effects_test SOURCES worker/model/effects_test.cc LIBS perch_cli_lib)
+perch_test(likelihood_test SOURCES client/calibration/likelihood_test.cc LIBS perch_calibration)
+perch_test(traces_test SOURCES client/calibration/traces_test.cc LIBS perch_calibration)
+perch_test(predictor_test SOURCES client/calibration/predictor_test.cc LIBS perch_calibration)
+perch_test(synth_test SOURCES client/calibration/synth_test.cc LIBS perch_calibration)
+perch_test(fit_test SOURCES client/calibration/fit_test.cc LIBS perch_calibration)
 
 add_test(NAME simulate_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/simulate_cli_test.sh $<TARGET_FILE:perch>)
+add_test(NAME calibration_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/calibration_cli_test.sh $<TARGET_FILE:perch>
+                 ${CMAKE_SOURCE_DIR})
+# The calibration issue's rates: every library effect named, no false positives, wear
+# never named, the held-out gap closed (bench/calibration_study.py; ~10 min on 2 cores).
+add_test(NAME calibration_study_test
+         COMMAND python3 ${CMAKE_SOURCE_DIR}/bench/calibration_study.py --seeds 1 2
+                 --null-seeds 1 2 3 4 --jobs 2)
+set_tests_properties(calibration_study_test PROPERTIES
+  ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
+  TIMEOUT 3000 RUN_SERIAL TRUE)
 add_test(NAME run_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})

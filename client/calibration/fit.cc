@@ -41,7 +41,8 @@ double FreeParameter::ToUnit(double v) const {
 }
 
 double FreeParameter::FromUnit(double u) const {
-  u = std::clamp(u, 0.0, 1.0);
+  if (u <= 0) return lo;  // the ends exactly (screening grids include them)
+  if (u >= 1) return hi;
   // Clamped: exp(log()) round-off must not step outside the schema's range.
   if (log_scale) return std::clamp(lo * std::exp(u * std::log(hi / lo)), lo, hi);
   return std::clamp(lo + u * (hi - lo), lo, hi);
@@ -128,12 +129,21 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
   // 1. Screening along the effect's first parameter.
   if (screen && c.num_effect_params > 0) {
     const double start_ll = screen_reference;
+    // Twice: with the nuisance parameters at `start` (the baseline's fit) and at the
+    // model's own values. A baseline fit can push the wall to a bound to mimic the effect;
+    // the effect's basin is then found from the unbiased nuisance values.
+    std::vector<std::vector<double>> starts = {start};
+    std::vector<double> nominal = start;
+    for (size_t i = static_cast<size_t>(c.num_effect_params); i < n; ++i) nominal[i] = c.params[i].start;
+    if (nominal != start) starts.push_back(nominal);
     const FreeParameter& p = c.params[0];
-    for (int i = 0; i < kScreenPoints; ++i) {
-      std::vector<double> v = start;
-      v[0] = p.FromUnit(static_cast<double>(i) / (kScreenPoints - 1));
-      eval(v);
-      if (!error.ok()) return error;
+    for (const auto& from : starts) {
+      for (int i = 0; i < kScreenPoints; ++i) {
+        std::vector<double> v = from;
+        v[0] = p.FromUnit(static_cast<double>(i) / (kScreenPoints - 1));
+        eval(v);
+        if (!error.ok()) return error;
+      }
     }
     start = best.values;
     // The grid includes the effect's weak end (the baseline, nested): if no point beats

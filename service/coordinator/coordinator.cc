@@ -167,6 +167,10 @@ void Coordinator::Step(int timeout_ms) {
 }
 
 void Coordinator::Handle(const Message& m) {
+  // An instance that is no longer alive on requests or results is a client or worker
+  // whose writer went away (every `perch` command ends that way): not a message, and not
+  // a rejection. On worker status it means the worker is gone (HandleWorkerStatus).
+  if (!m.alive && m.topic != Topic::kWorkerStatus) return;
   switch (m.topic) {
     case Topic::kWorkerStatus:
       HandleWorkerStatus(m);

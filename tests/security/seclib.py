@@ -86,12 +86,10 @@ def finish_probe(p, timeout=120):
 
 
 def rejected(m):
-    """perch_rejected_messages_total over every reason but malformed_request: the coordinator
-    counts each client's exit there (the NOT_ALIVE instance of its request key, plain or
-    secured alike), so that reason moves with every `perch` command. Intruders' requests are
-    well-formed and would show in perch_requests_total instead."""
+    """perch_rejected_messages_total over every reason (a client's exit, the NOT_ALIVE
+    instance of its request key, is not counted: coordinator.cc ignores it)."""
     return sum(v for k, v in m.items() if k.startswith("perch_rejected_messages_total")
-               and 'reason="all"' not in k and 'reason="malformed_request"' not in k)
+               and 'reason="all"' not in k)
 
 
 def stored(c, sweep_id):

@@ -69,7 +69,10 @@ def test(c):
     check(cells_exact(f"{full}/envelope.json", 200), "big sweep not exact")
     m = c.metrics()
     check(m["perch_store_ok"] == 1 and m["perch_workers_alive"] == 2, str(m))
-    print("ok   cancel, watch exit codes, metrics")
+    # A dozen client commands have come and gone: their writers' exits are not rejections.
+    check(m.get('perch_rejected_messages_total{reason="malformed_request"}', 0) == 0,
+          "client exits counted as malformed requests")
+    print("ok   cancel, watch exit codes, metrics (no rejections from client exits)")
 
     # More than ten DDS participants on one host (the config raises MaxAutoParticipantIndex).
     for i in range(3, 13):

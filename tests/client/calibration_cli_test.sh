@@ -1,0 +1,108 @@
+#!/usr/bin/env bash
+# `perch effects`, `perch synth`, `perch calibrate` end to end on real files: the library's
+# JSON shape, bad input refused with the line or field named (exit 2, nothing written), a
+# small calibration that names a hidden latch bounce and writes every promised file, the
+# written model.yaml usable by other commands, and results that do not depend on threads.
+# Usage: calibration_cli_test.sh PATH/TO/perch SOURCE_DIR
+set -u
+perch=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+fail() { echo "FAIL $*"; fails=$((fails+1)); }
+ok() { echo "ok   $*"; }
+
+# --- perch effects ---------------------------------------------------------------------
+"$perch" effects --json >"$tmp/effects.json" || fail "effects --json"
+python3 - "$tmp/effects.json" <<'PY' && ok "effects --json: at least 8 effects with name, changes_outcomes, signature, parameters{name,unit,range,typical}" || fail "effects --json shape"
+import json, sys
+j = json.load(open(sys.argv[1]))
+e = j["effects"]
+assert len(e) >= 8, len(e)
+names = [x["name"] for x in e]
+assert len(set(names)) == len(names)
+for x in e:
+    assert isinstance(x["changes_outcomes"], bool) and x["signature"], x
+    assert 1 <= len(x["parameters"]) <= 2, x
+    for p in x["parameters"]:
+        lo, hi = p["range"]
+        assert lo <= p["typical"] <= hi and p["unit"] and p["name"], p
+assert [x for x in e if not x["changes_outcomes"]], "no trace-only effect"
+PY
+"$perch" effects | grep -q "pad_slip" || fail "effects (text) lacks pad_slip"
+
+# --- bad input -------------------------------------------------------------------------
+cat >"$tmp/design.yaml" <<'YAML'
+name: small
+trials_per_condition: 30
+scatter: {normal_velocity: 0.05, tangential_velocity: 0.05, pitch: 2}
+lapse: 0.01
+configurations:
+  - name: vertical
+    normal_velocity: {values: [1.0, 1.5, 2.0, 2.4, 2.8, 3.2]}
+    tangential_velocity: {values: [0.0, 0.6]}
+  - name: inverted
+    normal_velocity: {values: [0.8, 1.1, 1.4, 1.7, 2.0, 2.4]}
+    tangential_velocity: {values: [0.0, 0.6]}
+YAML
+out=$("$perch" synth --design "$tmp/design.yaml" --effect latch_bounce.max_sped=2 --out "$tmp/x.csv" 2>&1); rc=$?
+[ $rc = 2 ] && echo "$out" | grep -q "max_speed" && [ ! -e "$tmp/x.csv" ] \
+  && ok "synth: unknown parameter refused (exit 2, names max_speed, nothing written)" || fail "synth bad effect: rc=$rc $out"
+printf 'name: x\ntrials_per_condition: 0\n' >"$tmp/bad-design.yaml"
+out=$("$perch" synth --design "$tmp/bad-design.yaml" --out "$tmp/x.csv" 2>&1); rc=$?
+[ $rc = 2 ] && echo "$out" | grep -q "bad-design.yaml" && echo "$out" | grep -q "trials_per_condition" \
+  && ok "synth: bad design names file and field" || fail "synth bad design: rc=$rc $out"
+printf 'trial,configuration,normal_velocity_m_s,tangential_velocity_m_s,outcome\n1,vertical,1.2,0,success\n2,vertical,-1,0,success\n3,vertical,1.2,0,perched\n' >"$tmp/bad.csv"
+out=$("$perch" calibrate --measured "$tmp/bad.csv" --out "$tmp/bad-out" 2>&1); rc=$?
+[ $rc = 2 ] && echo "$out" | grep -q "bad.csv:3:" && echo "$out" | grep -q "bad.csv:4:" && [ ! -e "$tmp/bad-out" ] \
+  && ok "calibrate: every bad row named by line, nothing written" || fail "calibrate bad trials: rc=$rc $out"
+
+# --- a small calibration end to end ---------------------------------------------------
+"$perch" synth --design "$tmp/design.yaml" --effect latch_bounce.max_speed=1.8 --seed 4 \
+  --out "$tmp/trials.csv" >/dev/null || fail "synth"
+"$perch" calibrate --measured "$tmp/trials.csv" --out "$tmp/cal" --samples 48 --quiet \
+  --candidates latch_bounce truss_friction limit_scale >"$tmp/cal.txt" 2>&1 || fail "calibrate: $(cat "$tmp/cal.txt")"
+for f in calibration.json report.md model.yaml discrepancy.png discrepancy.svg \
+         envelope-before/envelope.csv envelope-after/envelope.csv envelope-after/envelope.png; do
+  [ -s "$tmp/cal/$f" ] || fail "calibrate did not write $f"
+done
+python3 - "$tmp/cal/calibration.json" <<'PY' && ok "calibrate names latch_bounce (max_speed within 25% of 1.8) and the held-out gap shrinks" || fail "calibrate result: $(head -c 600 "$tmp/cal/calibration.json")"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["verdict"] == "named" and j["effect"] == "latch_bounce", (j["verdict"], j["effect"])
+p = {x["name"]: x for x in j["parameters"]}["latch_bounce.max_speed"]
+assert abs(p["value"] - 1.8) / 1.8 < 0.25, p
+lo, hi = p["interval95"]
+assert lo <= p["value"] <= hi, p
+assert j["gap_after"] < 0.5 * j["gap_before"], (j["gap_before"], j["gap_after"])
+assert j["before"]["log_loss"] > j["after"]["log_loss"]
+for k in ("verdict", "effect", "parameters", "gap_before", "gap_after"):
+    assert k in j
+PY
+grep -q "Verdict: \*\*named\*\*" "$tmp/cal/report.md" || fail "report.md lacks the verdict"
+# The written model is a model file other commands accept, with the effect switched on.
+"$perch" simulate --model "$tmp/cal/model.yaml" --vn 3.0 --json >"$tmp/sim.json" 2>&1 || fail "simulate --model model.yaml: $(cat "$tmp/sim.json")"
+grep -q '"no_latch"' "$tmp/sim.json" && ok "model.yaml loads; with the fitted latch bounce, v_n = 3 m/s does not latch" \
+  || fail "model.yaml's effect not active: $(cat "$tmp/sim.json")"
+# Threads do not change the result.
+"$perch" calibrate --measured "$tmp/trials.csv" --out "$tmp/cal1" --samples 48 --quiet --threads 1 \
+  --candidates latch_bounce truss_friction limit_scale --no-envelopes >/dev/null 2>&1 || fail "calibrate --threads 1"
+python3 - "$tmp/cal/calibration.json" "$tmp/cal1/calibration.json" <<'PY' && ok "calibration.json's numbers identical with 1 and 2 threads" || fail "threads change the calibration"
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+for k in ("timing_s", "trajectories"):
+    a.pop(k); b.pop(k)
+assert a == b
+PY
+# Score-only: the true model scores better than the paper's on these trials.
+printf 'effects:\n  latch_bounce: {enabled: true, max_speed: 1.8}\n' >"$tmp/truth.yaml"
+"$perch" calibrate --measured "$tmp/trials.csv" --model "$tmp/truth.yaml" --score-only --out "$tmp/t" --samples 48 --quiet >/dev/null 2>&1 || fail "score-only truth"
+"$perch" calibrate --measured "$tmp/trials.csv" --score-only --out "$tmp/p" --samples 48 --quiet >/dev/null 2>&1 || fail "score-only paper"
+python3 -c "
+import json,sys
+t=json.load(open('$tmp/t/calibration.json'))['deviance']; p=json.load(open('$tmp/p/calibration.json'))['deviance']
+sys.exit(0 if t < p else 1)" && ok "--score-only: the generating model's deviance is below the paper model's" || fail "score-only ordering"
+
+[ $fails = 0 ] && echo "calibration cli: all ok" || echo "calibration cli: $fails failures"
+exit $fails
