@@ -733,11 +733,18 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
       if (!resolved.ok()) return resolved.status();
       auto program = runner::SweepProgram::Make(*resolved);
       if (!program.ok()) return program.status();
-      runner::LocalRunOptions lo;
-      lo.threads = o.threads;
-      const auto result = runner::RunLocally(*program, lo);
+      std::vector<runner::CellAggregate> cells;
+      if (o.run_sweep) {
+        auto remote = o.run_sweep(*resolved);
+        if (!remote.ok()) return remote.status().WithContext("envelope on the service");
+        cells = std::move(remote).value();
+      } else {
+        runner::LocalRunOptions lo;
+        lo.threads = o.threads;
+        cells = runner::RunLocally(*program, lo).cells;
+      }
       const auto env = envelope::BuildEnvelope(which == 0 ? "before calibration" : "after calibration",
-                                               (*program)->layout(), result.cells);
+                                               (*program)->layout(), cells);
       const std::string sub = o.out_dir + (which == 0 ? "/envelope-before" : "/envelope-after");
       PERCH_RETURN_IF_ERROR(envelope::WriteEnvelopeOutputs(sub, env, envelope::MakeProvenance(*resolved, env.complete),
                                                            *resolved, which == 0 ? before_points : after_points));
@@ -749,7 +756,7 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
                                                        o.out_dir + "/discrepancy.png"));
       }
     }
-    timing["envelopes"] = Seconds(t0);
+    timing[o.run_sweep ? "envelopes (on the service)" : "envelopes"] = Seconds(t0);
   }
 
   timing["total"] = Seconds(t_start);

@@ -13,6 +13,7 @@
 
 #include "common/util/status.h"
 #include "perch/v1/sweep.pb.h"
+#include "worker/runner/aggregate.h"
 
 namespace perch::calibration {
 
@@ -28,6 +29,10 @@ struct CalibrateOptions {
   bool score_only = false;              // score the model as given: no fitting
   int bootstrap = 200;                  // parametric-bootstrap replicates for fit tests
   bool envelopes = true;                // before/after envelopes and the discrepancy map
+  /// Runs a resolved sweep and returns its cells; set to run the envelopes on the
+  /// distributed service (`--service`), else they run in this process.
+  std::function<StatusOr<std::vector<runner::CellAggregate>>(const perch::v1::SweepSpec&)>
+      run_sweep;
 };
 
 /// Runs the workflow and writes DIR/{calibration.json, report.md, model.yaml, ...}.

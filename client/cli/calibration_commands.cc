@@ -10,6 +10,7 @@
 #include "client/calibration/design.h"
 #include "client/calibration/report.h"
 #include "client/calibration/synth.h"
+#include "client/cli/service_commands.h"
 #include "perch/v1/effects.pb.h"
 #include "perch/v1/options.pb.h"
 
@@ -128,6 +129,8 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<calibration::CalibrateOptions>();
   auto scatter = std::make_shared<std::vector<double>>(std::vector<double>{0.05, 0.05, 2.0});
   auto quiet = std::make_shared<bool>(false);
+  auto use_service = std::make_shared<bool>(false);
+  auto flags = std::make_shared<ServiceFlags>();
   auto* cmd = app.add_subcommand(
       "calibrate", "Find where the model and measured trials disagree, name the missing effect, show the gap shrink");
   cmd->add_option("--measured", o->measured, "measured trials CSV (client/trials/TRIALS_FORMAT.md)")->required();
@@ -143,7 +146,14 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("--score-only", o->score_only, "score the model as given (no fitting): deviance and log loss");
   cmd->add_flag("--no-envelopes", [o](int64_t) { o->envelopes = false; }, "skip the envelopes and the map");
   cmd->add_flag("--quiet", *quiet, "no progress lines");
-  cmd->callback([o, scatter, quiet, exit_code] {
+  cmd->add_flag("--service", *use_service,
+                "run the before/after envelope sweeps on the distributed service (the fits run "
+                "here: each likelihood evaluation is a few thousand trajectories)");
+  AddServiceFlags(cmd, flags.get());
+  cmd->callback([o, scatter, quiet, use_service, flags, exit_code] {
+    if (*use_service) {
+      o->run_sweep = [flags](const perch::v1::SweepSpec& spec) { return RunOnService(*flags, spec); };
+    }
     if ((*scatter)[0] < 0 || (*scatter)[1] < 0 || (*scatter)[2] < 0) {
       *exit_code = Fail("calibrate", Status::InvalidArgument("--scatter values must be >= 0"));
       return;

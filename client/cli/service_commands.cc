@@ -242,6 +242,61 @@ void AddWorkersCommand(CLI::App& app, int* exit_code) {
   });
 }
 
+namespace {
+
+// Every cell of a sweep, page by page (partial while it runs).
+Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
+                  perch::v1::SweepSpec* spec, std::vector<runner::CellAggregate>* cells) {
+  uint32_t total = 1;
+  for (uint32_t first = 0; first < total;) {
+    perch::v1::ClientRequest req;
+    req.mutable_envelope()->set_sweep_id(sweep_id);
+    req.mutable_envelope()->set_first_cell(first);
+    req.mutable_envelope()->set_max_cells(4096);
+    auto reply = client->Call(req);
+    if (!reply.ok()) return reply.status();
+    if (first == 0) {
+      *spec = reply->spec();
+      total = reply->total_cells();
+      cells->assign(total, runner::CellAggregate{});
+    }
+    if (reply->cells_size() == 0) break;
+    for (const auto& c : reply->cells()) {
+      if (c.cell() < total) (*cells)[c.cell()] = service::FromWire(c);
+    }
+    first = reply->first_cell() + static_cast<uint32_t>(reply->cells_size());
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& flags,
+                                                          const perch::v1::SweepSpec& resolved) {
+  auto client = Connect(flags);
+  if (!client.ok()) return client.status();
+  perch::v1::ClientRequest req;
+  *req.mutable_submit()->mutable_spec() = resolved;
+  req.mutable_submit()->set_submitter(UserName());
+  auto reply = (*client)->Call(req);
+  if (!reply.ok()) return reply.status().WithContext("submit");
+  const std::string id = reply->sweep_id();
+  for (;;) {
+    perch::v1::ClientRequest st;
+    st.mutable_status()->set_sweep_id(id);
+    auto r = (*client)->Call(st);
+    if (!r.ok()) return r.status().WithContext("status of " + id);
+    const std::string& state = r->sweeps(0).state();
+    if (state == "complete") break;
+    if (state != "running") return Status::FailedPrecondition("sweep " + id + " ended " + state);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  perch::v1::SweepSpec spec;
+  std::vector<runner::CellAggregate> cells;
+  PERCH_RETURN_IF_ERROR(FetchCells(client->get(), id, &spec, &cells).WithContext("envelope of " + id));
+  return cells;
+}
+
 int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const std::string& out,
                   const std::string& measured_file) {
   std::vector<envelope::MeasuredPoint> measured;
@@ -254,24 +309,8 @@ int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const 
   if (!client.ok()) return Fail("envelope", client.status(), 1);
   perch::v1::SweepSpec spec;
   std::vector<runner::CellAggregate> cells;
-  uint32_t total = 1;
-  for (uint32_t first = 0; first < total;) {
-    perch::v1::ClientRequest req;
-    req.mutable_envelope()->set_sweep_id(sweep_id);
-    req.mutable_envelope()->set_first_cell(first);
-    req.mutable_envelope()->set_max_cells(4096);
-    auto reply = (*client)->Call(req);
-    if (!reply.ok()) return ReplyFailure("envelope", reply.status());
-    if (first == 0) {
-      spec = reply->spec();
-      total = reply->total_cells();
-      cells.resize(total);
-    }
-    if (reply->cells_size() == 0) break;
-    for (const auto& c : reply->cells()) {
-      if (c.cell() < total) cells[c.cell()] = service::FromWire(c);
-    }
-    first = reply->first_cell() + static_cast<uint32_t>(reply->cells_size());
+  if (Status st = FetchCells(client->get(), sweep_id, &spec, &cells); !st.ok()) {
+    return ReplyFailure("envelope", st);
   }
   auto layout = runner::SweepLayout::Build(spec);
   if (!layout.ok()) return Fail("envelope", layout.status(), 1);

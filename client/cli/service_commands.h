@@ -8,6 +8,7 @@
 #include "client/envelope/envelope.h"
 #include "common/util/status.h"
 #include "perch/v1/sweep.pb.h"
+#include "worker/runner/aggregate.h"
 
 namespace perch::cli {
 
@@ -24,6 +25,12 @@ void AddStatusCommand(CLI::App& app, int* exit_code);
 void AddWatchCommand(CLI::App& app, int* exit_code);
 void AddCancelCommand(CLI::App& app, int* exit_code);
 void AddWorkersCommand(CLI::App& app, int* exit_code);
+
+/// Submits a resolved sweep, waits until it ends and returns its per-cell results (for
+/// commands that run sweeps on the service, e.g. `perch calibrate --service`). Errors say
+/// whether the coordinator was not found, refused the sweep or the sweep did not complete.
+StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& flags,
+                                                          const perch::v1::SweepSpec& resolved);
 
 /// Fetches a sweep's envelope from the coordinator (partial while it runs) and, if `out`
 /// is not empty, writes the same files as `perch run`. Returns 0 / 1 / 2 like the CLI.
