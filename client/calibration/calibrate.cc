@@ -35,12 +35,12 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 // Decision thresholds (CALIBRATION.md explains them and the error rates they give).
-constexpr double kMinAiccGain = 6.0;        // a candidate must beat the baseline's AICc by this
-constexpr double kMinHeldOutGain = 4.0;     // ... and its held-out deviance by this
-constexpr double kAmbiguousAicc = 4.0;      // two candidates closer than this are not separated
-constexpr double kGofAlpha = 0.01;          // goodness-of-fit p below this: the model is wrong
-constexpr double kTrendZ = 3.5;             // |z| of the trial-order trend test
-constexpr double kTraceGain = 0.15;         // held-out trace RMS reduction to name a trace effect
+constexpr double kMinAiccGain = 6.0;     // a candidate must beat the baseline's AICc by this
+constexpr double kMinHeldOutGain = 4.0;  // ... and its held-out deviance by this
+constexpr double kAmbiguousAicc = 4.0;   // two candidates closer than this are not separated
+constexpr double kGofAlpha = 0.01;       // goodness-of-fit p below this: the model is wrong
+constexpr double kTrendZ = 3.5;          // |z| of the trial-order trend test
+constexpr double kTraceGain = 0.15;      // held-out trace RMS reduction to name a trace effect
 constexpr int kBaselineEvaluations = 30;
 constexpr int kCandidateEvaluations = 30;
 constexpr int kFoldEvaluations = 20;
@@ -65,10 +65,10 @@ struct Data {
   std::vector<trials::Trial> trials;
   std::vector<Condition> conditions;
   std::vector<Counts> observed;
-  std::vector<int> trial_condition;        // per trial (file order = flight order)
-  std::vector<std::string> configurations; // distinct names, first-seen order
-  std::vector<int> fold;                   // per condition: its configuration's index
-  std::vector<std::string> model_grippers; // per model index
+  std::vector<int> trial_condition;         // per trial (file order = flight order)
+  std::vector<std::string> configurations;  // distinct names, first-seen order
+  std::vector<int> fold;                    // per condition: its configuration's index
+  std::vector<std::string> model_grippers;  // per model index
   bool any_trace = false;
 };
 
@@ -128,10 +128,11 @@ double BootstrapGof(const Data& d, const std::vector<Counts>& predicted, int sam
       for (uint32_t v : d.observed[i]) n += v;
       rep[i] = Counts{};
       for (uint32_t t = 0; t < n; ++t) {
-        double u = runner::UniformDraw(seed, static_cast<uint32_t>(i), static_cast<uint32_t>(b),
-                                       2000, t);
+        double u =
+            runner::UniformDraw(seed, static_cast<uint32_t>(i), static_cast<uint32_t>(b), 2000, t);
         int c = 0;
-        while (c < kNumClasses - 1 && u > q[static_cast<size_t>(c)]) u -= q[static_cast<size_t>(c++)];
+        while (c < kNumClasses - 1 && u > q[static_cast<size_t>(c)])
+          u -= q[static_cast<size_t>(c++)];
         ++rep[i][static_cast<size_t>(c)];
       }
     }
@@ -169,14 +170,17 @@ json Confusion(const Data& d, const std::vector<Counts>& predicted, int samples,
     uint32_t n = 0;
     for (uint32_t v : d.observed[i]) n += v;
     for (int c = 0; c < kNumClasses; ++c) {
-      m[static_cast<size_t>(top)][static_cast<size_t>(c)] += static_cast<int>(d.observed[i][static_cast<size_t>(c)]);
+      m[static_cast<size_t>(top)][static_cast<size_t>(c)] +=
+          static_cast<int>(d.observed[i][static_cast<size_t>(c)]);
       expected[static_cast<size_t>(c)] += n * q[static_cast<size_t>(c)];
       observed[static_cast<size_t>(c)] += d.observed[i][static_cast<size_t>(c)];
     }
   }
   json classes = json::array();
   for (int c = 0; c < kNumClasses; ++c) classes.push_back(ClassName(c));
-  return {{"classes", classes}, {"predicted_by_observed", m}, {"expected", expected},
+  return {{"classes", classes},
+          {"predicted_by_observed", m},
+          {"expected", expected},
           {"observed", observed}};
 }
 
@@ -199,7 +203,9 @@ json ValuesJson(const Candidate& c, const std::vector<double>& v,
                 const std::vector<std::pair<double, double>>* intervals) {
   json out = json::array();
   for (size_t i = 0; i < c.params.size(); ++i) {
-    json p = {{"name", c.params[i].name}, {"value", v[i]}, {"unit", c.params[i].unit},
+    json p = {{"name", c.params[i].name},
+              {"value", v[i]},
+              {"unit", c.params[i].unit},
               {"nuisance", static_cast<int>(i) >= c.num_effect_params}};
     if (intervals != nullptr && i < intervals->size()) {
       p["interval95"] = {(*intervals)[i].first, (*intervals)[i].second};
@@ -240,7 +246,8 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
                                    const std::function<void(const std::string&)>& log) {
   const auto t_start = Clock::now();
   std::map<std::string, double> timing;
-  if (o.samples < 4) return Status::InvalidArgument("--samples must be >= 4 (Monte Carlo samples per condition)");
+  if (o.samples < 4)
+    return Status::InvalidArgument("--samples must be >= 4 (Monte Carlo samples per condition)");
   auto trials = trials::ReadTrials(o.measured);
   if (!trials.ok()) return trials.status();
   if (trials->empty()) return Status::InvalidArgument(o.measured + ": no trials");
@@ -252,17 +259,21 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   std::vector<perch::v1::Model> models;
   for (const std::string& g : d.model_grippers) {
     perch::v1::Model m = *base;
-    if (!g.empty()) PERCH_RETURN_IF_ERROR(model::ApplyGripperPreset(g, m.mutable_gripper()).WithContext(o.measured));
+    if (!g.empty())
+      PERCH_RETURN_IF_ERROR(
+          model::ApplyGripperPreset(g, m.mutable_gripper()).WithContext(o.measured));
     models.push_back(std::move(m));
   }
   PERCH_RETURN_IF_ERROR(envelope::MakeDirectories(o.out_dir));
-  Predictor predictor(models, d.conditions, o.scatter, o.seed ^ kPredictorKey, o.samples, o.threads);
+  Predictor predictor(models, d.conditions, o.scatter, o.seed ^ kPredictorKey, o.samples,
+                      o.threads);
   Fitter fitter(&predictor, &d.observed);
   const int n_trials = static_cast<int>(d.trials.size());
   const int M = o.samples;
-  log("calibrate: " + std::to_string(n_trials) + " trials in " + std::to_string(d.conditions.size()) +
-      " conditions, " + std::to_string(d.configurations.size()) + " configurations; " +
-      std::to_string(M) + " samples per condition");
+  log("calibrate: " + std::to_string(n_trials) + " trials in " +
+      std::to_string(d.conditions.size()) + " conditions, " +
+      std::to_string(d.configurations.size()) + " configurations; " + std::to_string(M) +
+      " samples per condition");
 
   json out;
   out["measured"] = o.measured;
@@ -277,8 +288,9 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   baseline.candidate = BaselineCandidate(*base);
   std::vector<double> start;
   for (const auto& p : baseline.candidate.params) start.push_back(p.start);
-  auto fit0 = o.score_only ? fitter.Evaluate(baseline.candidate, start, nullptr)
-                           : fitter.Fit(baseline.candidate, start, nullptr, false, kBaselineEvaluations);
+  auto fit0 = o.score_only
+                  ? fitter.Evaluate(baseline.candidate, start, nullptr)
+                  : fitter.Fit(baseline.candidate, start, nullptr, false, kBaselineEvaluations);
   if (!fit0.ok()) return fit0.status();
   baseline.fit = std::move(fit0).value();
   baseline.aicc = Aicc(baseline.fit.log_likelihood, baseline.candidate.num_parameters(), n_trials);
@@ -324,13 +336,16 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   std::vector<Scored> cands;
   for (const std::string& name : names) {
     const model::Effect* e = model::FindEffect(name);
-    if (e == nullptr) return Status::InvalidArgument("--candidates: unknown effect '" + name + "' (`perch effects` lists them)");
+    if (e == nullptr)
+      return Status::InvalidArgument("--candidates: unknown effect '" + name +
+                                     "' (`perch effects` lists them)");
     if (!e->changes_outcomes()) continue;  // judged on traces below
     Scored s;
     s.effect = name;
     s.candidate = EffectCandidate(name, *base);
     std::vector<double> st;
-    for (int i = 0; i < s.candidate.num_effect_params; ++i) st.push_back(s.candidate.params[static_cast<size_t>(i)].start);
+    for (int i = 0; i < s.candidate.num_effect_params; ++i)
+      st.push_back(s.candidate.params[static_cast<size_t>(i)].start);
     for (double v : baseline.fit.values) st.push_back(v);
     auto f = fitter.Fit(s.candidate, st, nullptr, true, kCandidateEvaluations,
                         baseline.fit.log_likelihood);
@@ -339,10 +354,12 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     s.aicc = Aicc(s.fit.log_likelihood, s.candidate.num_parameters(), n_trials);
     s.deviance = Deviance(d.observed, s.fit.predicted, M, s.fit.lapse);
     log("  " + name + ": deviance " + Fmt("%.1f", s.deviance) + ", dAICc " +
-        Fmt("%+.1f", baseline.aicc - s.aicc) + " (" + std::to_string(s.fit.evaluations) + " evaluations)");
+        Fmt("%+.1f", baseline.aicc - s.aicc) + " (" + std::to_string(s.fit.evaluations) +
+        " evaluations)");
     cands.push_back(std::move(s));
   }
-  std::sort(cands.begin(), cands.end(), [](const Scored& a, const Scored& b) { return a.aicc < b.aicc; });
+  std::sort(cands.begin(), cands.end(),
+            [](const Scored& a, const Scored& b) { return a.aicc < b.aicc; });
   timing["candidate fits"] = Seconds(t0);
 
   // --- held out ------------------------------------------------------------------------
@@ -376,11 +393,13 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   if (winners.empty()) {
     if (std::fabs(baseline.trend_z) > kTrendZ) {
       verdict = "unexplained";
-      reason = "success residuals trend with the trial order (z = " + Fmt("%.1f", baseline.trend_z) +
-               "): something changes during the campaign (pad wear?), which no library effect models";
+      reason =
+          "success residuals trend with the trial order (z = " + Fmt("%.1f", baseline.trend_z) +
+          "): something changes during the campaign (pad wear?), which no library effect models";
     } else if (baseline.gof_p < kGofAlpha) {
       verdict = "unexplained";
-      reason = "the baseline does not fit (bootstrap goodness-of-fit p = " + Fmt("%.3f", baseline.gof_p) +
+      reason = "the baseline does not fit (bootstrap goodness-of-fit p = " +
+               Fmt("%.3f", baseline.gof_p) +
                ") and no library effect beats it on AICc and held-out deviance";
     } else {
       verdict = "no_discrepancy";
@@ -398,18 +417,23 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
                Fmt("%.1f", rival->aicc - named->aicc) + " AICc of each other";
     } else if (std::fabs(named->trend_z) > kTrendZ) {
       verdict = "unexplained";
-      reason = named->effect + " improves the fit, but the success residuals still trend with the "
-               "trial order (z = " + Fmt("%.1f", named->trend_z) +
+      reason = named->effect +
+               " improves the fit, but the success residuals still trend with the "
+               "trial order (z = " +
+               Fmt("%.1f", named->trend_z) +
                "): something changes during the campaign (pad wear?) that no library effect models";
     } else if (named->gof_p < kGofAlpha) {
       verdict = "unexplained";
-      reason = named->effect + " is the best candidate but the model with it still does not fit "
-               "(goodness-of-fit p = " + Fmt("%.3f", named->gof_p) + ")";
+      reason = named->effect +
+               " is the best candidate but the model with it still does not fit "
+               "(goodness-of-fit p = " +
+               Fmt("%.3f", named->gof_p) + ")";
     } else {
       verdict = "named";
-      reason = named->effect + " beats the baseline by " + Fmt("%.1f", baseline.aicc - named->aicc) +
-               " AICc and " + Fmt("%.1f", baseline.held_out_deviance - named->held_out_deviance) +
-               " held-out deviance, and the model with it fits (p = " + Fmt("%.2f", named->gof_p) + ")";
+      reason =
+          named->effect + " beats the baseline by " + Fmt("%.1f", baseline.aicc - named->aicc) +
+          " AICc and " + Fmt("%.1f", baseline.held_out_deviance - named->held_out_deviance) +
+          " held-out deviance, and the model with it fits (p = " + Fmt("%.2f", named->gof_p) + ")";
     }
     if (verdict == "named" || verdict == "ambiguous") {
       named_copy.intervals.clear();
@@ -465,10 +489,13 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
       const double a = (*p1)[static_cast<size_t>(diff[static_cast<size_t>(k)].second)][0] / 32.0;
       const double b = (*p2)[static_cast<size_t>(diff[static_cast<size_t>(k)].second)][0] / 32.0;
       const double gap = std::max(std::fabs(a - b), 0.05);
-      const int trials_needed = static_cast<int>(std::ceil(6.25 * (a * (1 - a) + b * (1 - b) + 0.02) / (gap * gap)));
-      separating.push_back({{"configuration", g.configuration}, {"normal_velocity", g.normal_velocity},
+      const int trials_needed =
+          static_cast<int>(std::ceil(6.25 * (a * (1 - a) + b * (1 - b) + 0.02) / (gap * gap)));
+      separating.push_back({{"configuration", g.configuration},
+                            {"normal_velocity", g.normal_velocity},
                             {"tangential_velocity", g.tangential_velocity},
-                            {"p_success_" + named->effect, a}, {"p_success_" + rival->effect, b},
+                            {"p_success_" + named->effect, a},
+                            {"p_success_" + rival->effect, b},
                             {"trials_to_separate", trials_needed}});
     }
     timing["separating trials"] = Seconds(t0);
@@ -480,7 +507,9 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   std::vector<double> trace_values;
   if (d.any_trace) {
     t0 = Clock::now();
-    const std::string dir = o.measured.find('/') == std::string::npos ? "." : o.measured.substr(0, o.measured.find_last_of('/'));
+    const std::string dir = o.measured.find('/') == std::string::npos
+                                ? "."
+                                : o.measured.substr(0, o.measured.find_last_of('/'));
     // Simulate every traced trial at its commanded conditions with the baseline (and the
     // named effect's) fitted model; keep the unfiltered sensor forces so a trace-only
     // effect can be re-applied cheaply for any parameters.
@@ -511,13 +540,15 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
       p.row = static_cast<int>(r);
       {
         TraceRecorder rec(p.measured.dt);
-        const auto res = simulator.RunWithTrace(model::Compile(model_for(baseline, c.model)), sc, &rec, p.measured.dt);
+        const auto res = simulator.RunWithTrace(model::Compile(model_for(baseline, c.model)), sc,
+                                                &rec, p.measured.dt);
         p.raw_base = rec.trace();
         FixTraceWindow(kTraceWindow, res.outcome == sim::Outcome::kSuccess, &p.raw_base);
       }
       if (named != nullptr) {
         TraceRecorder rec(p.measured.dt);
-        const auto res = simulator.RunWithTrace(model::Compile(model_for(*named, c.model)), sc, &rec, p.measured.dt);
+        const auto res = simulator.RunWithTrace(model::Compile(model_for(*named, c.model)), sc,
+                                                &rec, p.measured.dt);
         p.raw_named = rec.trace();
         FixTraceWindow(kTraceWindow, res.outcome == sim::Outcome::kSuccess, &p.raw_named);
       }
@@ -551,13 +582,17 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     const PhaseResidual base_all = residual(false, nullptr, -1);
     trace_json["traces"] = pairs.size();
     trace_json["baseline_rms_n"] = phase_json(base_all);
-    if (named != nullptr) trace_json[named->effect + "_rms_n"] = phase_json(residual(true, nullptr, -1));
+    if (named != nullptr)
+      trace_json[named->effect + "_rms_n"] = phase_json(residual(true, nullptr, -1));
     // Fit sensor_mount (natural frequency, damping ratio) on the even traces: a grid, then
     // Subplex; score on the odd ones.
-    const auto* nf = perch::v1::SensorMountEffect::descriptor()->FindFieldByName("natural_frequency");
+    const auto* nf =
+        perch::v1::SensorMountEffect::descriptor()->FindFieldByName("natural_frequency");
     const auto* dr = perch::v1::SensorMountEffect::descriptor()->FindFieldByName("damping_ratio");
-    const double f_lo = nf->options().GetExtension(perch::v1::min), f_hi = nf->options().GetExtension(perch::v1::max);
-    const double z_lo = dr->options().GetExtension(perch::v1::min), z_hi = dr->options().GetExtension(perch::v1::max);
+    const double f_lo = nf->options().GetExtension(perch::v1::min),
+                 f_hi = nf->options().GetExtension(perch::v1::max);
+    const double z_lo = dr->options().GetExtension(perch::v1::min),
+                 z_hi = dr->options().GetExtension(perch::v1::max);
     const bool use_named = named != nullptr && verdict == "named";
     double best[2] = {f_hi, 1.0}, best_rms = 1e300;
     for (int a = 0; a < 9; ++a) {
@@ -588,11 +623,13 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     }
     const double held_without = residual(use_named, nullptr, 1).TotalRms();
     const double held_with = residual(use_named, best, 1).TotalRms();
-    trace_json["sensor_mount_fit"] = {{"natural_frequency_hz", best[0]}, {"damping_ratio", best[1]},
+    trace_json["sensor_mount_fit"] = {{"natural_frequency_hz", best[0]},
+                                      {"damping_ratio", best[1]},
                                       {"held_out_rms_without_n", held_without},
                                       {"held_out_rms_with_n", held_with},
                                       {"rms_with_n", phase_json(residual(use_named, best, -1))}};
-    const bool mount_helps = held_without > 0 && (held_without - held_with) / held_without >= kTraceGain;
+    const bool mount_helps =
+        held_without > 0 && (held_without - held_with) / held_without >= kTraceGain;
     trace_json["sensor_mount_reduces_residual"] = mount_helps;
     if (mount_helps) {
       trace_effect = "sensor_mount";
@@ -605,20 +642,32 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   json effect_json = nullptr, params_json = json::array();
   if (verdict == "no_discrepancy" && !trace_effect.empty()) {
     verdict = "named";
-    reason = "outcomes agree with the baseline; force traces disagree and the sensor_mount "
-             "effect reduces the held-out trace residual by " +
-             Fmt("%.0f", 100 * (1 - trace_json["sensor_mount_fit"]["held_out_rms_with_n"].get<double>() /
-                                    trace_json["sensor_mount_fit"]["held_out_rms_without_n"].get<double>())) + "%";
+    reason =
+        "outcomes agree with the baseline; force traces disagree and the sensor_mount "
+        "effect reduces the held-out trace residual by " +
+        Fmt("%.0f",
+            100 *
+                (1 - trace_json["sensor_mount_fit"]["held_out_rms_with_n"].get<double>() /
+                         trace_json["sensor_mount_fit"]["held_out_rms_without_n"].get<double>())) +
+        "%";
     effect_json = trace_effect;
-    params_json = {{{"name", "sensor_mount.natural_frequency"}, {"value", trace_values[0]}, {"unit", "Hz"}, {"nuisance", false}},
-                   {{"name", "sensor_mount.damping_ratio"}, {"value", trace_values[1]}, {"unit", "1"}, {"nuisance", false}}};
+    params_json = {{{"name", "sensor_mount.natural_frequency"},
+                    {"value", trace_values[0]},
+                    {"unit", "Hz"},
+                    {"nuisance", false}},
+                   {{"name", "sensor_mount.damping_ratio"},
+                    {"value", trace_values[1]},
+                    {"unit", "1"},
+                    {"nuisance", false}}};
   } else if (named != nullptr && (verdict == "named" || verdict == "ambiguous")) {
-    effect_json = verdict == "named" ? json(named->effect) : json::array({named->effect, rival->effect});
+    effect_json =
+        verdict == "named" ? json(named->effect) : json::array({named->effect, rival->effect});
     params_json = ValuesJson(named->candidate, named->fit.values, &named->intervals);
   }
 
   // --- the model with the effect, written out -------------------------------------------
-  const Scored& after = named != nullptr && (verdict == "named" || verdict == "ambiguous") ? *named : baseline;
+  const Scored& after =
+      named != nullptr && (verdict == "named" || verdict == "ambiguous") ? *named : baseline;
   {
     perch::v1::Model m = *base;
     ApplyPatch(after.candidate.Patch(after.fit.values), &m);
@@ -630,7 +679,8 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     std::ofstream f(o.out_dir + "/model.yaml");
     f << "# perch calibrate " << o.measured << ": verdict " << verdict << "\n"
       << "# the measured trials' model with the fitted nuisance parameters"
-      << (after.effect.empty() ? "" : " and " + after.effect + " switched on at its fitted values") << "\n"
+      << (after.effect.empty() ? "" : " and " + after.effect + " switched on at its fitted values")
+      << "\n"
       << config::ToYaml(m);
     if (!f) return Status::IoError(o.out_dir + "/model.yaml: cannot write");
   }
@@ -642,22 +692,36 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   out["parameters"] = params_json;
   out["gap_before"] = can_hold_out ? baseline.held_out_deviance : baseline.deviance;
   out["gap_after"] = can_hold_out ? after.held_out_deviance : after.deviance;
-  out["gap_measure"] = can_hold_out ? "held-out deviance (leave one configuration out)" : "deviance (one configuration: nothing to hold out)";
-  out["before"] = {{"deviance", baseline.deviance}, {"log_loss", -baseline.fit.log_likelihood / n_trials},
-                   {"held_out_deviance", baseline.held_out_deviance}, {"held_out_log_loss", baseline.held_out_log_loss},
-                   {"aicc", baseline.aicc}, {"lapse", baseline.fit.lapse}, {"gof_p", baseline.gof_p},
+  out["gap_measure"] = can_hold_out ? "held-out deviance (leave one configuration out)"
+                                    : "deviance (one configuration: nothing to hold out)";
+  out["before"] = {{"deviance", baseline.deviance},
+                   {"log_loss", -baseline.fit.log_likelihood / n_trials},
+                   {"held_out_deviance", baseline.held_out_deviance},
+                   {"held_out_log_loss", baseline.held_out_log_loss},
+                   {"aicc", baseline.aicc},
+                   {"lapse", baseline.fit.lapse},
+                   {"gof_p", baseline.gof_p},
                    {"trend_z", baseline.trend_z},
                    {"parameters", ValuesJson(baseline.candidate, baseline.fit.values, nullptr)},
                    {"confusion", Confusion(d, baseline.fit.predicted, M, baseline.fit.lapse)}};
-  out["after"] = {{"deviance", after.deviance}, {"log_loss", -after.fit.log_likelihood / n_trials},
-                  {"held_out_deviance", after.held_out_deviance}, {"held_out_log_loss", after.held_out_log_loss},
-                  {"aicc", after.aicc}, {"lapse", after.fit.lapse}, {"gof_p", after.gof_p}, {"trend_z", after.trend_z},
+  out["after"] = {{"deviance", after.deviance},
+                  {"log_loss", -after.fit.log_likelihood / n_trials},
+                  {"held_out_deviance", after.held_out_deviance},
+                  {"held_out_log_loss", after.held_out_log_loss},
+                  {"aicc", after.aicc},
+                  {"lapse", after.fit.lapse},
+                  {"gof_p", after.gof_p},
+                  {"trend_z", after.trend_z},
                   {"confusion", Confusion(d, after.fit.predicted, M, after.fit.lapse)}};
   json cj = json::array();
   for (const auto& s : cands) {
-    cj.push_back({{"effect", s.effect}, {"aicc_gain", baseline.aicc - s.aicc}, {"deviance", s.deviance},
-                  {"held_out_deviance", std::isfinite(s.held_out_deviance) ? json(s.held_out_deviance) : json(nullptr)},
-                  {"beats_baseline", beats(s)}, {"evaluations", s.fit.evaluations},
+    cj.push_back({{"effect", s.effect},
+                  {"aicc_gain", baseline.aicc - s.aicc},
+                  {"deviance", s.deviance},
+                  {"held_out_deviance",
+                   std::isfinite(s.held_out_deviance) ? json(s.held_out_deviance) : json(nullptr)},
+                  {"beats_baseline", beats(s)},
+                  {"evaluations", s.fit.evaluations},
                   {"parameters", ValuesJson(s.candidate, s.fit.values, nullptr)}});
   }
   out["candidates"] = cj;
@@ -673,10 +737,17 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     for (uint32_t v : d.observed[i]) n += v;
     const double pb = ClassProbabilities(baseline.fit.predicted[i], M, baseline.fit.lapse)[0];
     const double pa = ClassProbabilities(after.fit.predicted[i], M, after.fit.lapse)[0];
-    const double rb = DevianceResidual(d.observed[i][0], n, pb), ra = DevianceResidual(d.observed[i][0], n, pa);
-    cells.push_back({{"configuration", c.configuration}, {"normal_velocity", c.normal_velocity},
-                     {"tangential_velocity", c.tangential_velocity}, {"k", d.observed[i][0]}, {"n", n},
-                     {"p_before", pb}, {"p_after", pa}, {"residual_before", rb}, {"residual_after", ra}});
+    const double rb = DevianceResidual(d.observed[i][0], n, pb),
+                 ra = DevianceResidual(d.observed[i][0], n, pa);
+    cells.push_back({{"configuration", c.configuration},
+                     {"normal_velocity", c.normal_velocity},
+                     {"tangential_velocity", c.tangential_velocity},
+                     {"k", d.observed[i][0]},
+                     {"n", n},
+                     {"p_before", pb},
+                     {"p_after", pa},
+                     {"residual_before", rb},
+                     {"residual_after", ra}});
     envelope::MeasuredPoint mp{c.configuration, c.normal_velocity, c.tangential_velocity,
                                static_cast<int>(d.observed[i][0]), static_cast<int>(n)};
     mp.residual = rb;
@@ -723,7 +794,8 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     for (int which = 0; which < 2; ++which) {
       perch::v1::SweepSpec s = sweep;
       const std::string model_path = which == 0 ? o.model_file : o.out_dir + "/model.yaml";
-      if (!model_path.empty()) s.set_model_file(model_path[0] == '/' ? model_path : "./" + model_path);
+      if (!model_path.empty())
+        s.set_model_file(model_path[0] == '/' ? model_path : "./" + model_path);
       if (which == 0) {
         for (const auto& [path, v] : baseline.candidate.Patch(baseline.fit.values).values) {
           s.add_set(path.dotted + "=" + Fmt("%.9g", v));
@@ -743,11 +815,12 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
         lo.threads = o.threads;
         cells = runner::RunLocally(*program, lo).cells;
       }
-      const auto env = envelope::BuildEnvelope(which == 0 ? "before calibration" : "after calibration",
-                                               (*program)->layout(), cells);
+      const auto env = envelope::BuildEnvelope(
+          which == 0 ? "before calibration" : "after calibration", (*program)->layout(), cells);
       const std::string sub = o.out_dir + (which == 0 ? "/envelope-before" : "/envelope-after");
-      PERCH_RETURN_IF_ERROR(envelope::WriteEnvelopeOutputs(sub, env, envelope::MakeProvenance(*resolved, env.complete),
-                                                           *resolved, which == 0 ? before_points : after_points));
+      PERCH_RETURN_IF_ERROR(envelope::WriteEnvelopeOutputs(
+          sub, env, envelope::MakeProvenance(*resolved, env.complete), *resolved,
+          which == 0 ? before_points : after_points));
       if (which == 0) {
         plot::PlotOptions po;
         po.title = "Discrepancy map: measured k/n against the baseline (ring: deviance residual)";

@@ -26,8 +26,9 @@ StatusOr<LoadedDesign> LoadDesign(const std::string& path) {
     return bad("trials_per_condition", "give the number of trials flown per condition (>= 1)");
   }
   if (d.configurations_size() == 0) {
-    return bad("configurations", "list at least one configuration with its normal_velocity "
-                                 "and tangential_velocity axes");
+    return bad("configurations",
+               "list at least one configuration with its normal_velocity "
+               "and tangential_velocity axes");
   }
   // The configurations as a sweep, so that the sweep loader resolves names, grippers, the
   // model file and overrides exactly as `perch run` does.

@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
-
 #include <nlopt.hpp>
+#include <stdexcept>
 
 #include "perch/v1/options.pb.h"
 #include "worker/model/effects.h"
@@ -64,8 +63,8 @@ ModelPatch Candidate::Patch(const std::vector<double>& values) const {
 std::vector<FreeParameter> NuisanceParameters(const perch::v1::Model& base) {
   const double k = base.wall().stiffness(), b = base.wall().normal_damping();
   return {Make("wall.stiffness", {"wall.stiffness"}, k / 2, k * 2, k, "N/m"),
-          Make("wall.damping", {"wall.normal_damping", "wall.tangential_damping"}, b * 0.6,
-               b * 1.4, b, "N s/m")};
+          Make("wall.damping", {"wall.normal_damping", "wall.tangential_damping"}, b * 0.6, b * 1.4,
+               b, "N s/m")};
 }
 
 Candidate BaselineCandidate(const perch::v1::Model& base) {
@@ -110,7 +109,7 @@ StatusOr<FitResult> Fitter::Evaluate(const Candidate& c, const std::vector<doubl
 
 StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
                                 const std::vector<int>* subset, bool screen, int max_evaluations,
-                          double screen_reference) {
+                                double screen_reference) {
   const size_t n = c.params.size();
   FitResult best;
   Status error = Status::Ok();
@@ -134,7 +133,8 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
     // the effect's basin is then found from the unbiased nuisance values.
     std::vector<std::vector<double>> starts = {start};
     std::vector<double> nominal = start;
-    for (size_t i = static_cast<size_t>(c.num_effect_params); i < n; ++i) nominal[i] = c.params[i].start;
+    for (size_t i = static_cast<size_t>(c.num_effect_params); i < n; ++i)
+      nominal[i] = c.params[i].start;
     if (nominal != start) starts.push_back(nominal);
     const FreeParameter& p = c.params[0];
     for (const auto& from : starts) {

@@ -35,7 +35,7 @@ struct FreeParameter {
 };
 
 struct Candidate {
-  std::string effect;  // "" = baseline
+  std::string effect;                 // "" = baseline
   std::vector<FreeParameter> params;  // the effect's first, then the nuisance
   int num_effect_params = 0;
   /// Parameters counted by AICc: the free ones plus the lapse rate.

@@ -79,7 +79,8 @@ double FitLapse(const std::vector<Counts>& obs, const std::vector<Counts>& pred,
     }
   }
   const double x = (a + b) / 2;
-  return LogLikelihood(obs, pred, samples, 0, subset) >= LogLikelihood(obs, pred, samples, x, subset)
+  return LogLikelihood(obs, pred, samples, 0, subset) >=
+                 LogLikelihood(obs, pred, samples, x, subset)
              ? 0
              : x;
 }

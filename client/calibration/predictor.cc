@@ -13,12 +13,18 @@ namespace perch::calibration {
 
 int ClassOf(sim::Outcome outcome) {
   switch (outcome) {
-    case sim::Outcome::kSuccess: return 0;
-    case sim::Outcome::kNoLatch: return 1;
-    case sim::Outcome::kJam: return 2;
-    case sim::Outcome::kPadFailure: return 3;
-    case sim::Outcome::kSlip: return 4;
-    default: return kUnknownClass;
+    case sim::Outcome::kSuccess:
+      return 0;
+    case sim::Outcome::kNoLatch:
+      return 1;
+    case sim::Outcome::kJam:
+      return 2;
+    case sim::Outcome::kPadFailure:
+      return 3;
+    case sim::Outcome::kSlip:
+      return 4;
+    default:
+      return kUnknownClass;
   }
 }
 
@@ -104,8 +110,8 @@ StatusOr<std::vector<uint8_t>> Predictor::Outcomes(const ModelPatch& patch,
       const int c = (*subset)[i];
       const auto& cm = compiled[static_cast<size_t>(conditions_[static_cast<size_t>(c)].model)];
       for (int s = 0; s < samples_; ++s) {
-        const size_t at = static_cast<size_t>(c) * static_cast<size_t>(samples_) +
-                          static_cast<size_t>(s);
+        const size_t at =
+            static_cast<size_t>(c) * static_cast<size_t>(samples_) + static_cast<size_t>(s);
         out[at] = static_cast<uint8_t>(ClassOf(simulator.Run(cm, scenarios_[at]).outcome));
       }
     }

@@ -52,22 +52,25 @@ void ConfusionTable(std::ostream& out, const json& c) {
 Status WriteReport(const json& j, const std::string& dir) {
   std::ofstream out(dir + "/report.md");
   out << "# Calibration report\n\n";
-  out << "Measured trials: `" << j["measured"].get<std::string>() << "` (" << j["trials"] << " trials, "
-      << j["conditions"] << " conditions); " << j["samples_per_condition"]
+  out << "Measured trials: `" << j["measured"].get<std::string>() << "` (" << j["trials"]
+      << " trials, " << j["conditions"] << " conditions); " << j["samples_per_condition"]
       << " Monte Carlo samples per condition under launcher scatter, seed " << j["seed"] << ".\n\n";
   out << "## Verdict: **" << j["verdict"].get<std::string>() << "**";
   if (j["effect"].is_string()) out << " — `" << j["effect"].get<std::string>() << "`";
   if (j["effect"].is_array()) {
-    out << " — `" << j["effect"][0].get<std::string>() << "` or `" << j["effect"][1].get<std::string>() << "`";
+    out << " — `" << j["effect"][0].get<std::string>() << "` or `"
+        << j["effect"][1].get<std::string>() << "`";
   }
   out << "\n\n" << j["reason"].get<std::string>() << ".\n\n";
   if (!j["parameters"].empty()) {
     out << "| parameter | fitted | 95% interval | unit |\n|---|---|---|---|\n";
     for (const auto& p : j["parameters"]) {
-      out << "| " << p["name"].get<std::string>() << (p["nuisance"].get<bool>() ? " (nuisance)" : "") << " | "
+      out << "| " << p["name"].get<std::string>()
+          << (p["nuisance"].get<bool>() ? " (nuisance)" : "") << " | "
           << Value(p["value"].get<double>()) << " | ";
       if (p.contains("interval95") && p["interval95"][0].is_number()) {
-        out << Value(p["interval95"][0].get<double>()) << " .. " << Value(p["interval95"][1].get<double>());
+        out << Value(p["interval95"][0].get<double>()) << " .. "
+            << Value(p["interval95"][1].get<double>());
       } else {
         out << "-";
       }
@@ -77,87 +80,103 @@ Status WriteReport(const json& j, const std::string& dir) {
            "other parameters at their fitted values).\n\n";
   }
   out << "## The gap, before and after\n\n"
-      << "| | deviance | log loss | held-out deviance | held-out log loss | AICc | lapse | fit p |\n"
+      << "| | deviance | log loss | held-out deviance | held-out log loss | AICc | lapse | fit p "
+         "|\n"
       << "|---|---|---|---|---|---|---|---|\n";
   for (const char* k : {"before", "after"}) {
     const json& s = j[k];
     out << "| " << k << " | " << Num(s["deviance"]) << " | " << Num(s["log_loss"], 4) << " | "
-        << Num(s["held_out_deviance"]) << " | " << Num(s["held_out_log_loss"], 4) << " | " << Num(s["aicc"])
-        << " | " << Num(s["lapse"], 3) << " | " << Num(s["gof_p"], 3) << " |\n";
+        << Num(s["held_out_deviance"]) << " | " << Num(s["held_out_log_loss"], 4) << " | "
+        << Num(s["aicc"]) << " | " << Num(s["lapse"], 3) << " | " << Num(s["gof_p"], 3) << " |\n";
   }
-  out << "\n`gap_before` = " << Num(j["gap_before"]) << ", `gap_after` = " << Num(j["gap_after"]) << " ("
-      << j["gap_measure"].get<std::string>() << ").\n\n";
+  out << "\n`gap_before` = " << Num(j["gap_before"]) << ", `gap_after` = " << Num(j["gap_after"])
+      << " (" << j["gap_measure"].get<std::string>() << ").\n\n";
   out << "Figures: `discrepancy.png` (measured k/n over the baseline envelope, rings coloured "
          "by deviance residual: red = fewer successes than predicted), `envelope-before/` and "
          "`envelope-after/` (envelopes of the baseline and the calibrated model with the "
          "measured k/n).\n\n";
   out << "![discrepancy map](discrepancy.png)\n\n";
-  out << "## Candidates\n\n| effect | AICc gain | deviance | held-out deviance | beats baseline | fitted |\n"
+  out << "## Candidates\n\n| effect | AICc gain | deviance | held-out deviance | beats baseline | "
+         "fitted |\n"
          "|---|---|---|---|---|---|\n";
   for (const auto& c : j["candidates"]) {
     std::string fitted;
     for (const auto& p : c["parameters"]) {
-      if (!p["nuisance"].get<bool>()) fitted += p["name"].get<std::string>() + " = " + Value(p["value"].get<double>());
+      if (!p["nuisance"].get<bool>())
+        fitted += p["name"].get<std::string>() + " = " + Value(p["value"].get<double>());
     }
-    out << "| " << c["effect"].get<std::string>() << " | " << Num(c["aicc_gain"]) << " | " << Num(c["deviance"])
-        << " | " << Num(c["held_out_deviance"]) << " | " << (c["beats_baseline"].get<bool>() ? "yes" : "no")
-        << " | " << fitted << " |\n";
+    out << "| " << c["effect"].get<std::string>() << " | " << Num(c["aicc_gain"]) << " | "
+        << Num(c["deviance"]) << " | " << Num(c["held_out_deviance"]) << " | "
+        << (c["beats_baseline"].get<bool>() ? "yes" : "no") << " | " << fitted << " |\n";
   }
   if (j.contains("separating_trials")) {
-    out << "\n## Trials that would separate the two\n\n| configuration | v_n | v_t | P(success) | P(success) | trials |\n"
+    out << "\n## Trials that would separate the two\n\n| configuration | v_n | v_t | P(success) | "
+           "P(success) | trials |\n"
            "|---|---|---|---|---|---|\n";
     for (const auto& s : j["separating_trials"]) {
-      out << "| " << s["configuration"].get<std::string>() << " | " << Num(s["normal_velocity"], 2) << " | "
-          << Num(s["tangential_velocity"], 2) << " |";
+      out << "| " << s["configuration"].get<std::string>() << " | " << Num(s["normal_velocity"], 2)
+          << " | " << Num(s["tangential_velocity"], 2) << " |";
       for (const auto& [k, v] : s.items()) {
         if (k.rfind("p_success_", 0) == 0) out << " " << k.substr(10) << ": " << Num(v, 2) << " |";
       }
       out << " " << s["trials_to_separate"] << " |\n";
     }
   }
-  out << "\n## Failure modes: predicted (most likely class of the condition) vs observed\n\nBefore:\n\n";
+  out << "\n## Failure modes: predicted (most likely class of the condition) vs "
+         "observed\n\nBefore:\n\n";
   ConfusionTable(out, j["before"]["confusion"]);
   out << "\nAfter:\n\n";
   ConfusionTable(out, j["after"]["confusion"]);
   // Worst cells before.
   std::vector<json> cells(j["cells"].begin(), j["cells"].end());
   std::sort(cells.begin(), cells.end(), [](const json& a, const json& b) {
-    return std::fabs(a["residual_before"].get<double>()) > std::fabs(b["residual_before"].get<double>());
+    return std::fabs(a["residual_before"].get<double>()) >
+           std::fabs(b["residual_before"].get<double>());
   });
   out << "\n## Largest disagreements (deviance residuals, success vs not)\n\n"
          "| configuration | v_n | v_t | measured k/n | P before | r before | P after | r after |\n"
          "|---|---|---|---|---|---|---|---|\n";
   for (size_t i = 0; i < std::min<size_t>(10, cells.size()); ++i) {
     const json& c = cells[i];
-    out << "| " << c["configuration"].get<std::string>() << " | " << Num(c["normal_velocity"], 2) << " | "
-        << Num(c["tangential_velocity"], 2) << " | " << c["k"] << "/" << c["n"] << " | " << Num(c["p_before"], 2)
-        << " | " << Num(c["residual_before"]) << " | " << Num(c["p_after"], 2) << " | " << Num(c["residual_after"])
-        << " |\n";
+    out << "| " << c["configuration"].get<std::string>() << " | " << Num(c["normal_velocity"], 2)
+        << " | " << Num(c["tangential_velocity"], 2) << " | " << c["k"] << "/" << c["n"] << " | "
+        << Num(c["p_before"], 2) << " | " << Num(c["residual_before"]) << " | "
+        << Num(c["p_after"], 2) << " | " << Num(c["residual_after"]) << " |\n";
   }
-  out << "\nA trial-order trend test on the success residuals gives z = " << Num(j["before"]["trend_z"], 2)
-      << " before and z = " << Num(j["after"]["trend_z"], 2) << " after (|z| > 3.5: the campaign drifts).\n";
+  out << "\nA trial-order trend test on the success residuals gives z = "
+      << Num(j["before"]["trend_z"], 2) << " before and z = " << Num(j["after"]["trend_z"], 2)
+      << " after (|z| > 3.5: the campaign drifts).\n";
   if (j.contains("traces")) {
     const json& t = j["traces"];
-    out << "\n## Force traces\n\n" << t["traces"] << " measured traces against simulated ones at the commanded "
-        << "conditions through the same 100 Hz zero-phase filter, aligned at touchdown. Residual RMS [N]:\n\n"
+    out << "\n## Force traces\n\n"
+        << t["traces"] << " measured traces against simulated ones at the commanded "
+        << "conditions through the same 100 Hz zero-phase filter, aligned at touchdown. Residual "
+           "RMS [N]:\n\n"
         << "| model | engagement | collision | rebound | total |\n|---|---|---|---|---|\n";
     for (const auto& [k, v] : t.items()) {
       if (k.size() > 6 && k.substr(k.size() - 6) == "_rms_n") {
-        out << "| " << k.substr(0, k.size() - 6) << " | " << Num(v["engagement"], 3) << " | " << Num(v["collision"], 3)
-            << " | " << Num(v["rebound"], 3) << " | " << Num(v["total"], 3) << " |\n";
+        out << "| " << k.substr(0, k.size() - 6) << " | " << Num(v["engagement"], 3) << " | "
+            << Num(v["collision"], 3) << " | " << Num(v["rebound"], 3) << " | "
+            << Num(v["total"], 3) << " |\n";
       }
     }
     const json& m = t["sensor_mount_fit"];
-    out << "| with sensor_mount (" << Num(m["natural_frequency_hz"], 0) << " Hz, zeta " << Num(m["damping_ratio"], 2)
-        << ") | " << Num(m["rms_with_n"]["engagement"], 3) << " | " << Num(m["rms_with_n"]["collision"], 3) << " | "
-        << Num(m["rms_with_n"]["rebound"], 3) << " | " << Num(m["rms_with_n"]["total"], 3) << " |\n\n"
-        << "sensor_mount fitted on half the traces: held-out RMS " << Num(m["held_out_rms_without_n"], 3) << " N without, "
-        << Num(m["held_out_rms_with_n"], 3) << " N with"
-        << (t["sensor_mount_reduces_residual"].get<bool>() ? " (reduces the residual)" : " (no real reduction)") << ".\n";
+    out << "| with sensor_mount (" << Num(m["natural_frequency_hz"], 0) << " Hz, zeta "
+        << Num(m["damping_ratio"], 2) << ") | " << Num(m["rms_with_n"]["engagement"], 3) << " | "
+        << Num(m["rms_with_n"]["collision"], 3) << " | " << Num(m["rms_with_n"]["rebound"], 3)
+        << " | " << Num(m["rms_with_n"]["total"], 3) << " |\n\n"
+        << "sensor_mount fitted on half the traces: held-out RMS "
+        << Num(m["held_out_rms_without_n"], 3) << " N without, " << Num(m["held_out_rms_with_n"], 3)
+        << " N with"
+        << (t["sensor_mount_reduces_residual"].get<bool>() ? " (reduces the residual)"
+                                                           : " (no real reduction)")
+        << ".\n";
   }
   out << "\n## Where the time went\n\n| step | s |\n|---|---|\n";
   for (const auto& [k, v] : j["timing_s"].items()) out << "| " << k << " | " << Num(v) << " |\n";
-  out << "\n" << j["trajectories"] << " trajectories simulated, " << j["fit_evaluations"] << " likelihood evaluations.\n";
+  out << "\n"
+      << j["trajectories"] << " trajectories simulated, " << j["fit_evaluations"]
+      << " likelihood evaluations.\n";
   if (!out) return Status::IoError(dir + "/report.md: cannot write");
   return Status::Ok();
 }

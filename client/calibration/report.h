@@ -2,9 +2,8 @@
 // the candidates, the confusion matrices, the worst cells and the figures.
 #pragma once
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "common/util/status.h"
 

@@ -3,11 +3,10 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <boost/math/special_functions/erf.hpp>
 #include <cmath>
 #include <cstdio>
 #include <numeric>
-
-#include <boost/math/special_functions/erf.hpp>
 
 #include "client/calibration/traces.h"
 #include "perch/v1/options.pb.h"
@@ -87,10 +86,10 @@ Status ParseEffectSetting(const std::string& text, ModelPatch* patch) {
   const auto& o = param->options();
   if ((o.HasExtension(perch::v1::min) && value < o.GetExtension(perch::v1::min)) ||
       (o.HasExtension(perch::v1::max) && value > o.GetExtension(perch::v1::max))) {
-    return Status::InvalidArgument("--effect " + text + ": " + name + "." + param->name() +
-                                   " must lie in [" + std::to_string(o.GetExtension(perch::v1::min)) +
-                                   ", " + std::to_string(o.GetExtension(perch::v1::max)) + "] " +
-                                   o.GetExtension(perch::v1::unit));
+    return Status::InvalidArgument(
+        "--effect " + text + ": " + name + "." + param->name() + " must lie in [" +
+        std::to_string(o.GetExtension(perch::v1::min)) + ", " +
+        std::to_string(o.GetExtension(perch::v1::max)) + "] " + o.GetExtension(perch::v1::unit));
   }
   auto path = config::ResolveDoublePath(perch::v1::Model::descriptor(),
                                         "effects." + field->name() + "." + param->name());
@@ -105,7 +104,8 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
     return Status::InvalidArgument("--wear must lie in [0, 1] (0 = no wear)");
   }
   ModelPatch hidden;
-  for (const std::string& e : options.effects) PERCH_RETURN_IF_ERROR(ParseEffectSetting(e, &hidden));
+  for (const std::string& e : options.effects)
+    PERCH_RETURN_IF_ERROR(ParseEffectSetting(e, &hidden));
   const auto& d = design.design;
   const int per = d.trials_per_condition();
 
@@ -119,7 +119,9 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
     PERCH_RETURN_IF_ERROR(config::ValidateRanges(m).WithContext("hidden effects"));
     models.push_back(std::move(m));
     grippers.push_back(d.configurations(c).gripper().empty()
-                           ? (models.back().gripper().preset().empty() ? std::string("dry-adhesive") : models.back().gripper().preset())
+                           ? (models.back().gripper().preset().empty()
+                                  ? std::string("dry-adhesive")
+                                  : models.back().gripper().preset())
                            : d.configurations(c).gripper());
   }
   for (const DesignCondition& dc : design.conditions) {
@@ -157,7 +159,7 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
 
   if (!options.traces_dir.empty()) {
     ::mkdir(options.traces_dir.c_str(), 0755);
-    struct stat st{};
+    struct stat st {};
     if (::stat(options.traces_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
       return Status::IoError(options.traces_dir + ": cannot create the traces directory");
     }
@@ -166,8 +168,9 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
   if (f == nullptr) return Status::IoError(out_csv + ": cannot write the trials file");
   std::fprintf(f, "# perch synth: design %s, seed %llu, %d trials per condition\n",
                d.name().c_str(), static_cast<unsigned long long>(options.seed), per);
-  std::fprintf(f, "trial,configuration,surface_angle_deg,pitch_deg,gripper,normal_velocity_m_s,"
-                  "tangential_velocity_m_s,outcome,trace\n");
+  std::fprintf(f,
+               "trial,configuration,surface_angle_deg,pitch_deg,gripper,normal_velocity_m_s,"
+               "tangential_velocity_m_s,outcome,trace\n");
   SynthSummary summary;
   sim::Simulator simulator;
   std::vector<model::CompiledModel> compiled;
@@ -198,8 +201,10 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
       ApplySensorEffects(models[static_cast<size_t>(k.model)], &t);
       for (size_t i = 0; i < t.normal.size(); ++i) {
         const auto idx = static_cast<uint32_t>(2 * i);
-        t.normal[i] += d.sensor_noise() * StandardNormal(runner::UniformDraw(options.seed, c, j, kStreamNoise, idx));
-        t.shear[i] += d.sensor_noise() * StandardNormal(runner::UniformDraw(options.seed, c, j, kStreamNoise, idx + 1));
+        t.normal[i] += d.sensor_noise() *
+                       StandardNormal(runner::UniformDraw(options.seed, c, j, kStreamNoise, idx));
+        t.shear[i] += d.sensor_noise() * StandardNormal(runner::UniformDraw(options.seed, c, j,
+                                                                            kStreamNoise, idx + 1));
       }
       SensorFilter(&t);
       const std::string path = options.traces_dir + "/" + std::to_string(id) + ".csv";

@@ -127,8 +127,9 @@ StatusOr<ForceTrace> ReadTrace(const std::string& path) {
       char* end = nullptr;
       v[k] = std::strtod(p, &end);
       if (end == p || !std::isfinite(v[k]) || (k < 2 && *end != ',')) {
-        return Status::InvalidArgument(path + ":" + std::to_string(line_no) +
-                                       ": expected three numbers time_s,normal_force_n,shear_force_n");
+        return Status::InvalidArgument(
+            path + ":" + std::to_string(line_no) +
+            ": expected three numbers time_s,normal_force_n,shear_force_n");
       }
       p = end + (k < 2 ? 1 : 0);
     }
@@ -175,11 +176,13 @@ PhaseResidual CompareTraces(const ForceTrace& m, const ForceTrace& s) {
   const int ts = FirstAbove(s.normal, kTouchdownForce);
   if (tm < 0 || ts < 0) return r;
   r.aligned = true;
-  const int n = std::min(static_cast<int>(m.normal.size()) - tm, static_cast<int>(s.normal.size()) - ts);
+  const int n =
+      std::min(static_cast<int>(m.normal.size()) - tm, static_cast<int>(s.normal.size()) - ts);
   // Phase boundaries on the simulated trace.
   int latch = -1, peak = -1, rebound = -1;
   for (int i = ts; i < ts + n; ++i) {
-    if (latch < 0 && !s.phase.empty() && s.phase[static_cast<size_t>(i)] == model::Phase::kLatched) latch = i;
+    if (latch < 0 && !s.phase.empty() && s.phase[static_cast<size_t>(i)] == model::Phase::kLatched)
+      latch = i;
   }
   if (latch < 0) latch = ts + n;
   double best = -1e300;

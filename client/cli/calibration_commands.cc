@@ -2,9 +2,8 @@
 
 #include <cstdio>
 #include <memory>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "client/calibration/calibrate.h"
 #include "client/calibration/design.h"
@@ -56,9 +55,11 @@ json EffectsJson() {
 }  // namespace
 
 void AddEffectsCommand(CLI::App& app, int* exit_code) {
-  auto* cmd = app.add_subcommand("effects", "List the library of model effects (calibration candidates)");
+  auto* cmd =
+      app.add_subcommand("effects", "List the library of model effects (calibration candidates)");
   auto json_out = std::make_shared<bool>(false);
-  cmd->add_flag("--json", *json_out, "print JSON: {\"effects\": [{name, changes_outcomes, signature, parameters}]}");
+  cmd->add_flag("--json", *json_out,
+                "print JSON: {\"effects\": [{name, changes_outcomes, signature, parameters}]}");
   cmd->callback([json_out, exit_code] {
     const json j = EffectsJson();
     if (*json_out) {
@@ -91,13 +92,18 @@ void AddSynthCommand(CLI::App& app, int* exit_code) {
   };
   auto o = std::make_shared<Opts>();
   auto* cmd = app.add_subcommand(
-      "synth", "Generate measured-like trials from the model with hidden effects (for testing calibration)");
-  cmd->add_option("--design", o->design, "calibration design YAML (client/examples/calibration-design.yaml)")->required();
-  cmd->add_option("--effect", o->effects, "hidden effect NAME, NAME=VALUE or NAME.PARAM=VALUE (repeatable)");
+      "synth",
+      "Generate measured-like trials from the model with hidden effects (for testing calibration)");
+  cmd->add_option("--design", o->design,
+                  "calibration design YAML (client/examples/calibration-design.yaml)")
+      ->required();
+  cmd->add_option("--effect", o->effects,
+                  "hidden effect NAME, NAME=VALUE or NAME.PARAM=VALUE (repeatable)");
   cmd->add_option("--seed", o->seed, "seed of the trials' random draws");
-  cmd->add_option("--wear", o->wear,
-                  "an effect outside the library: successes turn into pad failures with probability "
-                  "wear x (place in the flight order / trials)");
+  cmd->add_option(
+      "--wear", o->wear,
+      "an effect outside the library: successes turn into pad failures with probability "
+      "wear x (place in the flight order / trials)");
   cmd->add_option("--out", o->out, "trials CSV to write")->required();
   cmd->add_option("--traces", o->traces, "also write a force trace per trial into this directory");
   cmd->callback([o, exit_code] {
@@ -118,9 +124,12 @@ void AddSynthCommand(CLI::App& app, int* exit_code) {
     }
     std::printf("%s: %d trials (", o->out.c_str(), summary->trials);
     for (int c = 0; c < calibration::kNumClasses; ++c) {
-      std::printf("%s%s %u", c ? ", " : "", calibration::ClassName(c), summary->by_class[static_cast<size_t>(c)]);
+      std::printf("%s%s %u", c ? ", " : "", calibration::ClassName(c),
+                  summary->by_class[static_cast<size_t>(c)]);
     }
-    std::printf(")%s\n", summary->traces ? (", " + std::to_string(summary->traces) + " traces").c_str() : "");
+    std::printf(")%s\n", summary->traces
+                             ? (", " + std::to_string(summary->traces) + " traces").c_str()
+                             : "");
     *exit_code = 0;
   });
 }
@@ -131,20 +140,25 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   auto quiet = std::make_shared<bool>(false);
   auto use_service = std::make_shared<bool>(false);
   auto flags = std::make_shared<ServiceFlags>();
-  auto* cmd = app.add_subcommand(
-      "calibrate", "Find where the model and measured trials disagree, name the missing effect, show the gap shrink");
-  cmd->add_option("--measured", o->measured, "measured trials CSV (client/trials/TRIALS_FORMAT.md)")->required();
+  auto* cmd = app.add_subcommand("calibrate",
+                                 "Find where the model and measured trials disagree, name the "
+                                 "missing effect, show the gap shrink");
+  cmd->add_option("--measured", o->measured, "measured trials CSV (client/trials/TRIALS_FORMAT.md)")
+      ->required();
   cmd->add_option("--model", o->model_file, "model YAML overlay (default: the paper's model)");
   cmd->add_option("--out", o->out_dir, "output directory")->required();
-  cmd->add_option("--scatter", *scatter, "launcher scatter (1 sigma): v_n [m/s], v_t [m/s], pitch [deg]")
+  cmd->add_option("--scatter", *scatter,
+                  "launcher scatter (1 sigma): v_n [m/s], v_t [m/s], pitch [deg]")
       ->expected(3);
   cmd->add_option("--samples", o->samples, "Monte Carlo samples per condition (default 64)");
   cmd->add_option("--seed", o->seed, "seed of the prediction's draws");
   cmd->add_option("--threads", o->threads, "threads (default 2)");
   cmd->add_option("--candidates", o->candidates, "effects to try (default: the whole library)");
   cmd->add_option("--bootstrap", o->bootstrap, "parametric-bootstrap replicates (default 200)");
-  cmd->add_flag("--score-only", o->score_only, "score the model as given (no fitting): deviance and log loss");
-  cmd->add_flag("--no-envelopes", [o](int64_t) { o->envelopes = false; }, "skip the envelopes and the map");
+  cmd->add_flag("--score-only", o->score_only,
+                "score the model as given (no fitting): deviance and log loss");
+  cmd->add_flag(
+      "--no-envelopes", [o](int64_t) { o->envelopes = false; }, "skip the envelopes and the map");
   cmd->add_flag("--quiet", *quiet, "no progress lines");
   cmd->add_flag("--service", *use_service,
                 "run the before/after envelope sweeps on the distributed service (the fits run "
@@ -152,7 +166,9 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   AddServiceFlags(cmd, flags.get());
   cmd->callback([o, scatter, quiet, use_service, flags, exit_code] {
     if (*use_service) {
-      o->run_sweep = [flags](const perch::v1::SweepSpec& spec) { return RunOnService(*flags, spec); };
+      o->run_sweep = [flags](const perch::v1::SweepSpec& spec) {
+        return RunOnService(*flags, spec);
+      };
     }
     if ((*scatter)[0] < 0 || (*scatter)[1] < 0 || (*scatter)[2] < 0) {
       *exit_code = Fail("calibrate", Status::InvalidArgument("--scatter values must be >= 0"));
@@ -184,11 +200,12 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
       std::printf("deviance %.2f, log loss %.4f, lapse %.3f\n", j["deviance"].get<double>(),
                   j["log_loss"].get<double>(), j["lapse"].get<double>());
     } else {
-      std::printf("verdict: %s%s\n%s\ngap (held-out deviance): %.1f -> %.1f\nreport: %s/report.md\n",
-                  j["verdict"].get<std::string>().c_str(),
-                  j["effect"].is_string() ? (" (" + j["effect"].get<std::string>() + ")").c_str() : "",
-                  j["reason"].get<std::string>().c_str(), j["gap_before"].get<double>(),
-                  j["gap_after"].get<double>(), o->out_dir.c_str());
+      std::printf(
+          "verdict: %s%s\n%s\ngap (held-out deviance): %.1f -> %.1f\nreport: %s/report.md\n",
+          j["verdict"].get<std::string>().c_str(),
+          j["effect"].is_string() ? (" (" + j["effect"].get<std::string>() + ")").c_str() : "",
+          j["reason"].get<std::string>().c_str(), j["gap_before"].get<double>(),
+          j["gap_after"].get<double>(), o->out_dir.c_str());
     }
     *exit_code = 0;
   });

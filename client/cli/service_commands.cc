@@ -293,7 +293,8 @@ StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& fl
   }
   perch::v1::SweepSpec spec;
   std::vector<runner::CellAggregate> cells;
-  PERCH_RETURN_IF_ERROR(FetchCells(client->get(), id, &spec, &cells).WithContext("envelope of " + id));
+  PERCH_RETURN_IF_ERROR(
+      FetchCells(client->get(), id, &spec, &cells).WithContext("envelope of " + id));
   return cells;
 }
 

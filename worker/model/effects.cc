@@ -34,8 +34,7 @@ class PadSlip final : public Effect {
                : 1.0;
   }
   EffectEvent OnEvent(int, const ActiveEffect& a, const CompiledModel&, const Modes& modes,
-                      const State&, const Kinematics& kin, char* message,
-                      int cap) const override {
+                      const State&, const Kinematics& kin, char* message, int cap) const override {
     if (modes.phase != Phase::kEngaging) return {};
     std::snprintf(message, static_cast<size_t>(cap),
                   "pads slipped: the truss tip travelled %.1f mm along the surface before the "
@@ -51,8 +50,8 @@ class PadSlip final : public Effect {
 class LatchBounce final : public Effect {
  public:
   std::string_view name() const override { return "latch_bounce"; }
-  bool AllowLatch(const ActiveEffect& a, const CompiledModel&, const State&,
-                  const Kinematics& kin, char* message, int cap) const override {
+  bool AllowLatch(const ActiveEffect& a, const CompiledModel&, const State&, const Kinematics& kin,
+                  char* message, int cap) const override {
     const double speed = -kin.v_mech.y();
     if (speed <= a.params[0]) return true;
     std::snprintf(message, static_cast<size_t>(cap),
@@ -170,8 +169,8 @@ const LimitScale kLimitScale;
 const PeelMoment kPeelMoment;
 const RotorThrust kRotorThrust;
 const SensorMount kSensorMount;
-const Effect* const kRegistry[] = {&kPadSlip,     &kLatchBounce, &kTrussFriction, &kHuntCrossley,
-                                   &kLimitScale,  &kPeelMoment,  &kRotorThrust,   &kSensorMount};
+const Effect* const kRegistry[] = {&kPadSlip,    &kLatchBounce, &kTrussFriction, &kHuntCrossley,
+                                   &kLimitScale, &kPeelMoment,  &kRotorThrust,   &kSensorMount};
 
 }  // namespace
 
@@ -197,7 +196,8 @@ bool Effect::Configure(const perch::v1::Effects& effects, ActiveEffect* active) 
     if (f->cpp_type() != FieldDescriptor::CPPTYPE_DOUBLE) continue;
     const double v = refl->GetDouble(msg, f);
     const auto& o = f->options();
-    if (!std::isfinite(v) || (o.HasExtension(perch::v1::min) && v < o.GetExtension(perch::v1::min)) ||
+    if (!std::isfinite(v) ||
+        (o.HasExtension(perch::v1::min) && v < o.GetExtension(perch::v1::min)) ||
         (o.HasExtension(perch::v1::max) && v > o.GetExtension(perch::v1::max))) {
       throw std::invalid_argument("effects." + field->name() + "." + f->name() + " = " +
                                   std::to_string(v) + " is outside its physical range");

@@ -14,10 +14,10 @@
 // Thread-safety: Effect objects are immutable and shared by all threads.
 #pragma once
 
+#include <google/protobuf/descriptor.h>
+
 #include <array>
 #include <string_view>
-
-#include <google/protobuf/descriptor.h>
 
 #include "perch/v1/effects.pb.h"
 #include "worker/model/state.h"
@@ -38,8 +38,8 @@ struct EffectSet {
   static constexpr int kMax = 12;
   std::array<ActiveEffect, kMax> items{};
   int count = 0;
-  bool adds_energy = false;  // true if any enabled effect can add mechanical energy
-  int num_events = 0;        // total event functions
+  bool adds_energy = false;   // true if any enabled effect can add mechanical energy
+  int num_events = 0;         // total event functions
   bool dynamic_gain = false;  // some effect's LoadFractionGain depends on the state
 };
 

@@ -1,9 +1,9 @@
 // Fits: parameter scaling, AICc, and recovering a hidden effect's parameter from trials.
 #include "client/calibration/fit.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "worker/model/paper_parameters.h"
 

@@ -1,8 +1,8 @@
 #include "client/calibration/likelihood.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace perch::calibration {
 namespace {
@@ -14,7 +14,7 @@ TEST(LikelihoodTest, ProbabilitiesSumToOneAndKeepUnseenClassesPossible) {
   double sum = 0;
   for (double v : q) sum += v;
   EXPECT_NEAR(sum, 1.0, 1e-12);
-  EXPECT_GT(q[1], 0);                          // never simulated, still possible
+  EXPECT_GT(q[1], 0);  // never simulated, still possible
   EXPECT_NEAR(q[0], 0.98 * (64 + 1.0 / 6) / 65, 1e-12);
   EXPECT_NEAR(q[kUnknownClass], 0.02 + 0.98 * (1.0 / 6) / 65, 1e-12);
 }
@@ -57,8 +57,8 @@ TEST(LikelihoodTest, SubsetsSelectConditions) {
   EXPECT_LT(Deviance(obs, pred, 64, 0, &first), 1);
   EXPECT_GT(Deviance(obs, pred, 64, 0, &second), 50);
   EXPECT_EQ(NumTrials(obs, &second), 10u);
-  EXPECT_NEAR(Deviance(obs, pred, 64, 0), Deviance(obs, pred, 64, 0, &first) +
-                                              Deviance(obs, pred, 64, 0, &second), 1e-9);
+  EXPECT_NEAR(Deviance(obs, pred, 64, 0),
+              Deviance(obs, pred, 64, 0, &first) + Deviance(obs, pred, 64, 0, &second), 1e-9);
 }
 
 }  // namespace

@@ -54,7 +54,8 @@ TEST(PredictorTest, PatchSwitchesEffectsAndSetsValues) {
   auto base = p.Predict({});
   ModelPatch slip;
   slip.enable = {"pad_slip"};
-  auto path = config::ResolveDoublePath(perch::v1::Model::descriptor(), "effects.pad_slip.max_travel");
+  auto path =
+      config::ResolveDoublePath(perch::v1::Model::descriptor(), "effects.pad_slip.max_travel");
   ASSERT_TRUE(path.ok());
   slip.values.emplace_back(*path, 0.002);
   auto with = p.Predict(slip);

@@ -1,10 +1,10 @@
 // perch synth's trials: reproducible, the hidden effect shows, input errors are precise.
 #include "client/calibration/synth.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "client/calibration/design.h"
 #include "client/trials/trials.h"
@@ -77,7 +77,8 @@ TEST(SynthTest, HiddenPadSlipTurnsTangentialSuccessesIntoSlips) {
 }
 
 TEST(SynthTest, LapsesAreUnknownFailuresAtTheDesignRate) {
-  auto d = LoadDesign(Design(std::string(kSmall).replace(std::string(kSmall).find("10\n"), 3, "500\n")));
+  auto d =
+      LoadDesign(Design(std::string(kSmall).replace(std::string(kSmall).find("10\n"), 3, "500\n")));
   ASSERT_TRUE(d.ok()) << d.status().message();
   SynthOptions o;
   auto s = Synthesize(*d, o, testing::TempDir() + "/lapse.csv");
@@ -87,7 +88,8 @@ TEST(SynthTest, LapsesAreUnknownFailuresAtTheDesignRate) {
 }
 
 TEST(SynthTest, WearLowersSuccessLateInTheCampaign) {
-  auto d = LoadDesign(Design(std::string(kSmall).replace(std::string(kSmall).find("10\n"), 3, "100\n")));
+  auto d =
+      LoadDesign(Design(std::string(kSmall).replace(std::string(kSmall).find("10\n"), 3, "100\n")));
   ASSERT_TRUE(d.ok());
   SynthOptions o;
   o.wear = 0.8;
@@ -123,7 +125,9 @@ TEST(SynthTest, BadEffectsAndDesignsAreNamed) {
   d = LoadDesign(Design("trials_per_condition: 5\nconfigurationz: []\n"));
   ASSERT_FALSE(d.ok());
   EXPECT_NE(d.status().message().find(":2"), std::string::npos) << d.status().message();
-  d = LoadDesign(Design("trials_per_condition: 5\nconfigurations:\n  - name: wall\n    normal_velocity: {values: [1]}\n"));
+  d =
+      LoadDesign(Design("trials_per_condition: 5\nconfigurations:\n  - name: wall\n    "
+                        "normal_velocity: {values: [1]}\n"));
   ASSERT_FALSE(d.ok());
   EXPECT_NE(d.status().message().find("unknown configuration 'wall'"), std::string::npos)
       << d.status().message();

@@ -1,10 +1,10 @@
 #include "client/calibration/traces.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 namespace perch::calibration {
 namespace {
@@ -69,8 +69,9 @@ TEST(TracesTest, CompareAlignsAtTouchdownAndSplitsPhases) {
     const double f = i >= 10 && i < 60 ? std::sin(kPi * (i - 10) / 50.0) * 5 - (i > 50 ? 3 : 0) : 0;
     sim.normal.push_back(f);
     sim.shear.push_back(0);
-    sim.phase.push_back(i < 10 ? model::Phase::kApproach
-                               : i < 20 ? model::Phase::kEngaging : model::Phase::kLatched);
+    sim.phase.push_back(i < 10   ? model::Phase::kApproach
+                        : i < 20 ? model::Phase::kEngaging
+                                 : model::Phase::kLatched);
   }
   meas.normal.assign(5, 0.0);
   meas.normal.insert(meas.normal.end(), sim.normal.begin(), sim.normal.end());

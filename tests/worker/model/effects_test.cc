@@ -2,9 +2,9 @@
 // the signature it claims (checked on a small grid against the baseline).
 #include "worker/model/effects.h"
 
-#include <set>
-
 #include <gtest/gtest.h>
+
+#include <set>
 
 #include "perch/v1/options.pb.h"
 #include "worker/model/compiled_model.h"
@@ -135,11 +135,11 @@ TEST(EffectsTest, SensorMountLagsAndRingsButKeepsTheStaticForce) {
   std::vector<double> normal(400, 0.0), shear(400, 0.0);
   for (size_t i = 100; i < 400; ++i) normal[i] = 2.0;  // a force step at 100 ms
   set.items[0].effect->FilterSensor(set.items[0], 1e-3, normal.data(), shear.data(), 400);
-  EXPECT_LT(normal[102], 1.0);                  // lags
+  EXPECT_LT(normal[102], 1.0);  // lags
   double peak = 0;
   for (double v : normal) peak = std::max(peak, v);
-  EXPECT_GT(peak, 2.4);                         // rings (zeta 0.25 overshoots ~44%)
-  EXPECT_NEAR(normal[399], 2.0, 0.02);          // unit static gain
+  EXPECT_GT(peak, 2.4);                 // rings (zeta 0.25 overshoots ~44%)
+  EXPECT_NEAR(normal[399], 2.0, 0.02);  // unit static gain
 }
 
 }  // namespace
