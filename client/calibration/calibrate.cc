@@ -196,6 +196,7 @@ struct Scored {
   std::vector<std::vector<double>> fold_values;
   double gof_p = NAN;
   double trend_z = 0;
+  double confirmed_ll = NAN;  // log-likelihood under the independent pool's prediction
   std::vector<std::pair<double, double>> intervals;
 };
 
@@ -310,9 +311,24 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   t0 = Clock::now();
   const int pool_samples = 4 * M;
   Predictor pool(models, d.conditions, o.scatter, o.seed ^ kPoolKey, pool_samples, o.threads);
+  // Confirmation: the fitted parameters scored with the pool's independent (and 4x larger)
+  // sample. A fit can exploit the Monte Carlo noise of its own common random numbers (a
+  // tiny effect that happens to move a few sampled trajectories across a boundary where the
+  // data need them); that gain does not survive fresh draws.
+  auto confirm = [&](Scored* s) -> Status {
+    auto pooled = pool.Predict(s->candidate.Patch(s->fit.values));
+    if (!pooled.ok()) return pooled.status();
+    const double lapse = FitLapse(d.observed, *pooled, pool_samples);
+    s->confirmed_ll = LogLikelihood(d.observed, *pooled, pool_samples, lapse);
+    return Status::Ok();
+  };
   auto gof = [&](Scored* s) -> Status {
     auto pooled = pool.Predict(s->candidate.Patch(s->fit.values));
     if (!pooled.ok()) return pooled.status();
+    {
+      const double lapse = FitLapse(d.observed, *pooled, pool_samples);
+      s->confirmed_ll = LogLikelihood(d.observed, *pooled, pool_samples, lapse);
+    }
     double dev = 0;
     s->gof_p = BootstrapGof(d, s->fit.predicted, M, s->fit.lapse, *pooled, pool_samples,
                             o.bootstrap, o.seed, &dev);
@@ -369,12 +385,18 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   for (auto& s : cands) {
     if (held == kMaxHeldOutCandidates || baseline.aicc - s.aicc < kMinAiccGain / 2) break;
     PERCH_RETURN_IF_ERROR(HeldOut(&fitter, d, &s, M));
+    PERCH_RETURN_IF_ERROR(confirm(&s));
     ++held;
   }
   timing["held-out refits"] = Seconds(t0);
   const bool can_hold_out = d.configurations.size() >= 2;
+  auto confirmed_gain = [&](const Scored& s) {
+    const int dk = s.candidate.num_parameters() - baseline.candidate.num_parameters();
+    return 2 * (s.confirmed_ll - baseline.confirmed_ll) - 2 * dk;
+  };
   auto beats = [&](const Scored& s) {
     if (baseline.aicc - s.aicc < kMinAiccGain) return false;
+    if (!(confirmed_gain(s) >= kMinAiccGain)) return false;
     if (!can_hold_out) return true;
     return std::isfinite(s.held_out_deviance) &&
            baseline.held_out_deviance - s.held_out_deviance >= kMinHeldOutGain;
@@ -404,7 +426,8 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     } else {
       verdict = "no_discrepancy";
       reason = "the baseline fits (goodness-of-fit p = " + Fmt("%.2f", baseline.gof_p) +
-               ") and no library effect beats it on AICc and held-out deviance";
+               ") and no library effect beats it on AICc, confirmed with fresh draws, and "
+               "held-out deviance";
     }
   } else {
     named_copy = *winners[0];
@@ -720,6 +743,8 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
                   {"deviance", s.deviance},
                   {"held_out_deviance",
                    std::isfinite(s.held_out_deviance) ? json(s.held_out_deviance) : json(nullptr)},
+                  {"confirmed_aic_gain",
+                   std::isfinite(s.confirmed_ll) ? json(confirmed_gain(s)) : json(nullptr)},
                   {"beats_baseline", beats(s)},
                   {"evaluations", s.fit.evaluations},
                   {"parameters", ValuesJson(s.candidate, s.fit.values, nullptr)}});
