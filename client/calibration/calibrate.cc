@@ -477,10 +477,15 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   json separating = json::array();
   if (verdict == "ambiguous") {
     t0 = Clock::now();
+    // Candidates to fly: every configuration over the launcher's whole useful range (the
+    // measured range widened to 0.2-3.6 m/s and 0-1 m/s: the trials that separate two
+    // effects are usually outside the campaign that could not), ranked by the total
+    // variation distance between the two predicted outcome mixes.
+    constexpr int kGridSamples = 48;
     std::vector<Condition> grid;
     std::map<std::string, const Condition*> first;
     for (const auto& c : d.conditions) first.emplace(c.configuration, &c);
-    double vn_lo = 1e9, vn_hi = 0, vt_lo = 1e9, vt_hi = -1e9;
+    double vn_lo = 0.2, vn_hi = 3.6, vt_lo = 0.0, vt_hi = 1.0;
     for (const auto& c : d.conditions) {
       vn_lo = std::min(vn_lo, c.normal_velocity);
       vn_hi = std::max(vn_hi, c.normal_velocity);
@@ -488,37 +493,69 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
       vt_hi = std::max(vt_hi, c.tangential_velocity);
     }
     for (const auto& [name, c] : first) {
-      for (int a = 0; a < 12; ++a) {
+      for (int a = 0; a < 18; ++a) {
         for (int b = 0; b < 5; ++b) {
           Condition g = *c;
-          g.normal_velocity = vn_lo + (vn_hi - vn_lo) * a / 11.0;
+          g.normal_velocity = vn_lo + (vn_hi - vn_lo) * a / 17.0;
           g.tangential_velocity = vt_lo + (vt_hi - vt_lo) * b / 4.0;
           grid.push_back(g);
         }
       }
     }
-    Predictor gp(models, grid, o.scatter, o.seed ^ kPoolKey, 32, o.threads);
+    Predictor gp(models, grid, o.scatter, o.seed ^ kPoolKey, kGridSamples, o.threads);
     auto p1 = gp.Predict(named->candidate.Patch(named->fit.values));
     auto p2 = gp.Predict(rival->candidate.Patch(rival->fit.values));
     if (!p1.ok()) return p1.status();
     if (!p2.ok()) return p2.status();
+    auto mix = [&](const Counts& k) {
+      Probabilities q{};
+      for (int c = 0; c < kNumClasses; ++c)
+        q[static_cast<size_t>(c)] = k[static_cast<size_t>(c)] / double(kGridSamples);
+      return q;
+    };
+    auto describe = [](const Probabilities& q) {
+      std::string out;
+      for (int c = 0; c < kNumClasses; ++c) {
+        if (q[static_cast<size_t>(c)] >= 0.1) {
+          out += (out.empty() ? "" : ", ") + std::string(ClassName(c)) + " " +
+                 Fmt("%.2f", q[static_cast<size_t>(c)]);
+        }
+      }
+      return out;
+    };
     std::vector<std::pair<double, int>> diff;
     for (size_t i = 0; i < grid.size(); ++i) {
-      diff.emplace_back(std::fabs(double((*p1)[i][0]) - (*p2)[i][0]) / 32.0, static_cast<int>(i));
+      const Probabilities a = mix((*p1)[i]), b = mix((*p2)[i]);
+      double tv = 0;
+      for (int c = 0; c < kNumClasses; ++c)
+        tv += 0.5 * std::fabs(a[static_cast<size_t>(c)] - b[static_cast<size_t>(c)]);
+      diff.emplace_back(tv, static_cast<int>(i));
     }
     std::sort(diff.rbegin(), diff.rend());
     for (int k = 0; k < 6 && k < static_cast<int>(diff.size()); ++k) {
-      const auto& g = grid[static_cast<size_t>(diff[static_cast<size_t>(k)].second)];
-      const double a = (*p1)[static_cast<size_t>(diff[static_cast<size_t>(k)].second)][0] / 32.0;
-      const double b = (*p2)[static_cast<size_t>(diff[static_cast<size_t>(k)].second)][0] / 32.0;
-      const double gap = std::max(std::fabs(a - b), 0.05);
-      const int trials_needed =
-          static_cast<int>(std::ceil(6.25 * (a * (1 - a) + b * (1 - b) + 0.02) / (gap * gap)));
+      const auto i = static_cast<size_t>(diff[static_cast<size_t>(k)].second);
+      const auto& g = grid[i];
+      const Probabilities a = mix((*p1)[i]), b = mix((*p2)[i]);
+      // Trials for a two-sided 5% test with 80% power on the class that differs most:
+      // n = (z_a + z_b)^2 (pa qa + pb qb) / (pa - pb)^2 with (1.96 + 0.84)^2 = 7.84.
+      int worst = 0;
+      for (int c = 1; c < kNumClasses; ++c) {
+        if (std::fabs(a[static_cast<size_t>(c)] - b[static_cast<size_t>(c)]) >
+            std::fabs(a[static_cast<size_t>(worst)] - b[static_cast<size_t>(worst)]))
+          worst = c;
+      }
+      const double pa = a[static_cast<size_t>(worst)], pb = b[static_cast<size_t>(worst)];
+      const double gap = std::max(std::fabs(pa - pb), 0.05);
+      // At least 5: lapses and scatter make a single flight no test at all.
+      const int trials_needed = std::max(
+          5,
+          static_cast<int>(std::ceil(7.84 * (pa * (1 - pa) + pb * (1 - pb) + 0.02) / (gap * gap))));
       separating.push_back({{"configuration", g.configuration},
                             {"normal_velocity", g.normal_velocity},
                             {"tangential_velocity", g.tangential_velocity},
-                            {"p_success_" + named->effect, a},
-                            {"p_success_" + rival->effect, b},
+                            {"outcomes_" + named->effect, describe(a)},
+                            {"outcomes_" + rival->effect, describe(b)},
+                            {"total_variation", diff[static_cast<size_t>(k)].first},
                             {"trials_to_separate", trials_needed}});
     }
     timing["separating trials"] = Seconds(t0);

@@ -110,16 +110,23 @@ Status WriteReport(const json& j, const std::string& dir) {
         << (c["beats_baseline"].get<bool>() ? "yes" : "no") << " | " << fitted << " |\n";
   }
   if (j.contains("separating_trials")) {
-    out << "\n## Trials that would separate the two\n\n| configuration | v_n | v_t | P(success) | "
-           "P(success) | trials |\n"
-           "|---|---|---|---|---|---|\n";
+    out << "\n## Trials that would separate the two\n\nPredicted outcome mixes where the two "
+           "fitted models differ most (total variation), over each configuration's v_n x v_t "
+           "range, and the trials per condition a test needs to tell them apart (5% level, "
+           "80% power):\n\n| configuration | v_n | v_t | ";
+    std::vector<std::string> names;
+    for (const auto& [k, v] : j["separating_trials"][0].items()) {
+      if (k.rfind("outcomes_", 0) == 0) names.push_back(k);
+    }
+    for (const auto& n : names) out << n.substr(9) << " | ";
+    out << "difference | trials |\n|---|---|---|";
+    for (size_t i = 0; i < names.size(); ++i) out << "---|";
+    out << "---|---|\n";
     for (const auto& s : j["separating_trials"]) {
       out << "| " << s["configuration"].get<std::string>() << " | " << Num(s["normal_velocity"], 2)
-          << " | " << Num(s["tangential_velocity"], 2) << " |";
-      for (const auto& [k, v] : s.items()) {
-        if (k.rfind("p_success_", 0) == 0) out << " " << k.substr(10) << ": " << Num(v, 2) << " |";
-      }
-      out << " " << s["trials_to_separate"] << " |\n";
+          << " | " << Num(s["tangential_velocity"], 2) << " | ";
+      for (const auto& n : names) out << s[n].get<std::string>() << " | ";
+      out << Num(s["total_variation"], 2) << " | " << s["trials_to_separate"] << " |\n";
     }
   }
   out << "\n## Failure modes: predicted (most likely class of the condition) vs "

@@ -104,5 +104,29 @@ import json,sys
 t=json.load(open('$tmp/t/calibration.json'))['deviance']; p=json.load(open('$tmp/p/calibration.json'))['deviance']
 sys.exit(0 if t < p else 1)" && ok "--score-only: the generating model's deviance is below the paper model's" || fail "score-only ordering"
 
+# --- ambiguous: a campaign that only flies slow approaches cannot tell two effects apart -
+cat >"$tmp/slow.yaml" <<'YAML'
+name: low-speed-only
+trials_per_condition: 30
+scatter: {normal_velocity: 0.05, tangential_velocity: 0.05, pitch: 2}
+lapse: 0.01
+configurations:
+  - name: vertical
+    normal_velocity: {min: 0.4, max: 1.2, count: 9}
+    tangential_velocity: {values: [0.0]}
+YAML
+"$perch" synth --design "$tmp/slow.yaml" --effect truss_friction.force=1.5 --seed 2 --out "$tmp/slow.csv" >/dev/null || fail "synth slow"
+"$perch" calibrate --measured "$tmp/slow.csv" --out "$tmp/slow" --quiet --no-envelopes >/dev/null 2>&1 || fail "calibrate slow"
+python3 - "$tmp/slow/calibration.json" <<'PY' && ok "slow-only campaign: ambiguous between truss_friction and another, with separating trials outside the flown range" || fail "ambiguous case: $(head -c 400 "$tmp/slow/calibration.json")"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["verdict"] == "ambiguous", j["verdict"]
+assert "truss_friction" in j["effect"] and len(j["effect"]) == 2, j["effect"]
+s = j["separating_trials"]
+assert len(s) >= 3 and all(x["trials_to_separate"] >= 5 for x in s)
+assert max(x["normal_velocity"] for x in s) > 1.2 and s[0]["total_variation"] > 0.3, s
+PY
+grep -q "Trials that would separate the two" "$tmp/slow/report.md" || fail "report lacks separating trials"
+
 [ $fails = 0 ] && echo "calibration cli: all ok" || echo "calibration cli: $fails failures"
 exit $fails
