@@ -11,7 +11,7 @@ namespace {
 using nlohmann::json;
 
 std::string Num(const json& v, int digits = 1) {
-  if (!v.is_number()) return "-";
+  if (!v.is_number() || !std::isfinite(v.get<double>())) return "-";
   std::ostringstream s;
   s.setf(std::ios::fixed);
   s.precision(digits);
@@ -68,7 +68,8 @@ Status WriteReport(const json& j, const std::string& dir) {
       out << "| " << p["name"].get<std::string>()
           << (p["nuisance"].get<bool>() ? " (nuisance)" : "") << " | "
           << Value(p["value"].get<double>()) << " | ";
-      if (p.contains("interval95") && p["interval95"][0].is_number()) {
+      if (p.contains("interval95") && p["interval95"][0].is_number() &&
+          std::isfinite(p["interval95"][0].get<double>())) {
         out << Value(p["interval95"][0].get<double>()) << " .. "
             << Value(p["interval95"][1].get<double>());
       } else {
@@ -96,9 +97,12 @@ Status WriteReport(const json& j, const std::string& dir) {
          "`envelope-after/` (envelopes of the baseline and the calibrated model with the "
          "measured k/n).\n\n";
   out << "![discrepancy map](discrepancy.png)\n\n";
-  out << "## Candidates\n\n| effect | AICc gain | deviance | held-out deviance | beats baseline | "
-         "fitted |\n"
-         "|---|---|---|---|---|---|\n";
+  out << "## Candidates\n\nAICc gain over the baseline; the same gain with both fits re-scored "
+         "on fresh draws (the independent pool); held-out deviance (leave one configuration "
+         "out, for the best candidates).\n\n"
+         "| effect | AICc gain | gain with fresh draws | deviance | held-out deviance | beats "
+         "baseline | fitted |\n"
+         "|---|---|---|---|---|---|---|\n";
   for (const auto& c : j["candidates"]) {
     std::string fitted;
     for (const auto& p : c["parameters"]) {
@@ -106,8 +110,9 @@ Status WriteReport(const json& j, const std::string& dir) {
         fitted += p["name"].get<std::string>() + " = " + Value(p["value"].get<double>());
     }
     out << "| " << c["effect"].get<std::string>() << " | " << Num(c["aicc_gain"]) << " | "
-        << Num(c["deviance"]) << " | " << Num(c["held_out_deviance"]) << " | "
-        << (c["beats_baseline"].get<bool>() ? "yes" : "no") << " | " << fitted << " |\n";
+        << Num(c["confirmed_aic_gain"]) << " | " << Num(c["deviance"]) << " | "
+        << Num(c["held_out_deviance"]) << " | " << (c["beats_baseline"].get<bool>() ? "yes" : "no")
+        << " | " << fitted << " |\n";
   }
   if (j.contains("separating_trials")) {
     out << "\n## Trials that would separate the two\n\nPredicted outcome mixes where the two "

@@ -511,10 +511,13 @@ void DrawPanel(cairo_t* cr, const Envelope& env, const PlotOptions& options, int
     // "k/n" right of the marker, or left of it where it would cross the frame.
     std::string label = std::to_string(m.k) + "/" + std::to_string(m.n);
     if (std::isfinite(m.residual)) {
+      // Discrepancy maps: the wedge already shows k/n; label only real disagreements
+      // (|r| >= 2) with the residual, so dense campaigns stay readable.
       char r[16];
-      std::snprintf(r, sizeof r, " r%+.1f", m.residual);
-      label += r;
+      std::snprintf(r, sizeof r, "%+.0f", m.residual);
+      label = std::fabs(m.residual) >= 2 ? r : "";
     }
+    if (label.empty()) continue;
     const double gap = kMarkerRadius + 3;
     if (x + gap + BoldTextWidth(cr, label, kFontTicks) > g.right - 2) {
       HaloText(cr, x - gap, y + 4, label, kFontTicks, 1);
