@@ -41,7 +41,10 @@ Clock* SystemClock();
 
 struct CoordinatorOptions {
   runner::JobSize job_size{4, 0};  // default job size (bench/ measurements, README)
-  double queue_seconds = 0.5;      // work kept queued per worker, in seconds of its throughput
+  // Work kept queued per worker, in seconds of its throughput: enough to hide a round trip
+  // (milliseconds on a LAN), short because a sweep submitted later waits behind it
+  // (0.5 s gave the first of two simultaneous sweeps a visible head start).
+  double queue_seconds = 0.2;
   int min_jobs_per_thread = 2;     // ... but at least this many jobs per worker thread
   int max_jobs_per_thread = 64;    // ... and at most this many
   double min_deadline_s = 10;      // a job is re-issued if not back after this long ...

@@ -46,12 +46,21 @@ def test(c):
     big = c.write_sweep("big.yaml", BIG)
     a = c.submit(big)
     b = c.submit(big)
-    time.sleep(1.5)
+    # Fair sharing from the moment both are there: progress over the same second. (The
+    # first sweep keeps the head start of the work already queued at the workers, up to
+    # queue_seconds of it, so cumulative percentages are not the measure.)
+    time.sleep(0.7)
+    sa, pa0 = c.status(a)
+    sb, pb0 = c.status(b)
+    time.sleep(1.0)
     sa, pa = c.status(a)
     sb, pb = c.status(b)
     check(sa == "running" and sb == "running", f"{sa} {sb}")
-    check(pa > 2 and pb > 2 and abs(pa - pb) < 15, f"unfair sharing: {pa}% vs {pb}%")
-    print(f"ok   two sweeps share the workers: {pa:.0f}% and {pb:.0f}% after 1.5 s")
+    da, db = pa - pa0, pb - pb0
+    check(da > 2 and db > 2 and abs(da - db) < 0.25 * (da + db),
+          f"unfair sharing over the same second: +{da:.1f}% vs +{db:.1f}%")
+    print(f"ok   two sweeps share the workers: +{da:.1f}% and +{db:.1f}% over the same second "
+          f"({pa:.0f}% and {pb:.0f}% after 1.7 s)")
     part = c.envelope(a, os.path.join(c.tmp, "partial"))
     j = json.load(open(f"{part}/envelope.json"))
     done = sum(cell["n"] for cell in j["cells"])
