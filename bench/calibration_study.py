@@ -18,6 +18,7 @@ import argparse
 import concurrent.futures
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -114,6 +115,7 @@ def main():
         cases.append({"kind": "none", "label": "none"})
     if not a.no_wear:
         cases.append({"kind": "wear", "label": "wear", "wear": a.wear})
+    own_work = a.work is None
     work = a.work or tempfile.mkdtemp(prefix="perch-calibration-study-")
     jobs = []
     for c in cases:
@@ -164,6 +166,10 @@ def main():
             json.dump(summary, f, indent=2)
     ok = ((not eff or len(ok_named) / len(eff) >= 0.9) and (not null or len(fp) / len(null) <= 0.05)
           and not wear_bad and not gaps_bad)
+    if own_work and ok:
+        shutil.rmtree(work, ignore_errors=True)  # kept on failure, for the reports
+    elif own_work:
+        print(f"work directory kept: {work}")
     return 0 if ok else 1
 
 
