@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -21,6 +22,7 @@
 #include "client/sweep/sweep_loader.h"
 #include "client/trials/trials.h"
 #include "common/config/yaml_proto.h"
+#include "common/util/paths.h"
 #include "worker/model/compiled_model.h"
 #include "worker/model/effects.h"
 #include "worker/model/paper_parameters.h"
@@ -52,6 +54,13 @@ constexpr uint64_t kPoolKey = 0xc2b2ae3d27d4eb4full;
 
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+Status WriteJson(const std::string& path, const json& j) {
+  std::ofstream f(path);
+  f << j.dump(2) << "\n";
+  f.close();
+  return f ? Status::Ok() : Status::IoError(path + ": cannot write (disk full?)");
 }
 
 std::string Fmt(const char* f, double v) {
@@ -117,26 +126,27 @@ Data Group(std::vector<trials::Trial> trials) {
 // error in q-hat as the real data), deviance of each replicate against q-hat.
 double BootstrapGof(const Data& d, const std::vector<Counts>& predicted, int samples, double lapse,
                     const std::vector<Counts>& pool, int pool_samples, int replicates,
-                    uint64_t seed, double* observed_deviance) {
-  *observed_deviance = Deviance(d.observed, predicted, samples, lapse);
+                    uint64_t seed) {
+  const double observed = Deviance(d.observed, predicted, samples, lapse);
+  std::vector<Probabilities> q(d.conditions.size());
+  for (size_t i = 0; i < q.size(); ++i) q[i] = ClassProbabilities(pool[i], pool_samples, lapse);
   int exceed = 0;
   std::vector<Counts> rep(d.conditions.size());
   for (int b = 0; b < replicates; ++b) {
     for (size_t i = 0; i < d.conditions.size(); ++i) {
-      const Probabilities q = ClassProbabilities(pool[i], pool_samples, lapse);
-      uint32_t n = 0;
-      for (uint32_t v : d.observed[i]) n += v;
       rep[i] = Counts{};
+      const uint32_t n = Total(d.observed[i]);
       for (uint32_t t = 0; t < n; ++t) {
         double u =
             runner::UniformDraw(seed, static_cast<uint32_t>(i), static_cast<uint32_t>(b), 2000, t);
         int c = 0;
-        while (c < kNumClasses - 1 && u > q[static_cast<size_t>(c)])
-          u -= q[static_cast<size_t>(c++)];
+        while (c < kNumClasses - 1 && u > q[i][static_cast<size_t>(c)]) {
+          u -= q[i][static_cast<size_t>(c++)];
+        }
         ++rep[i][static_cast<size_t>(c)];
       }
     }
-    if (Deviance(rep, predicted, samples, lapse) >= *observed_deviance) ++exceed;
+    if (Deviance(rep, predicted, samples, lapse) >= observed) ++exceed;
   }
   return (1.0 + exceed) / (1.0 + replicates);
 }
@@ -167,8 +177,7 @@ json Confusion(const Data& d, const std::vector<Counts>& predicted, int samples,
   for (size_t i = 0; i < d.conditions.size(); ++i) {
     const Probabilities q = ClassProbabilities(predicted[i], samples, lapse);
     const int top = static_cast<int>(std::max_element(q.begin(), q.end()) - q.begin());
-    uint32_t n = 0;
-    for (uint32_t v : d.observed[i]) n += v;
+    const uint32_t n = Total(d.observed[i]);
     for (int c = 0; c < kNumClasses; ++c) {
       m[static_cast<size_t>(top)][static_cast<size_t>(c)] +=
           static_cast<int>(d.observed[i][static_cast<size_t>(c)]);
@@ -186,17 +195,16 @@ json Confusion(const Data& d, const std::vector<Counts>& predicted, int samples,
 
 // --- the analysis of one model --------------------------------------------------------
 struct Scored {
-  std::string effect;
-  Candidate candidate;
+  Candidate candidate;  // its effect: candidate.effect ("" for the baseline)
   FitResult fit;
   double aicc = 0;
   double deviance = 0;
   double held_out_deviance = NAN;
   double held_out_log_loss = NAN;
-  std::vector<std::vector<double>> fold_values;
   double gof_p = NAN;
   double trend_z = 0;
-  double confirmed_ll = NAN;  // log-likelihood under the independent pool's prediction
+  std::vector<Counts> pooled;  // the independent pool's prediction at fit.values (or empty)
+  double confirmed_ll = NAN;   // log-likelihood under it
   std::vector<std::pair<double, double>> intervals;
 };
 
@@ -221,7 +229,6 @@ json ValuesJson(const Candidate& c, const std::vector<double>& v,
 Status HeldOut(Fitter* fitter, const Data& d, Scored* s, int samples) {
   if (d.configurations.size() < 2) return Status::Ok();
   double dev = 0, ll = 0;
-  s->fold_values.clear();
   for (size_t g = 0; g < d.configurations.size(); ++g) {
     std::vector<int> train, test;
     for (size_t i = 0; i < d.conditions.size(); ++i) {
@@ -234,11 +241,239 @@ Status HeldOut(Fitter* fitter, const Data& d, Scored* s, int samples) {
     // The lapse rate is the training folds' (it is a parameter like the others).
     dev += Deviance(d.observed, pred->predicted, samples, fit->lapse, &test);
     ll += LogLikelihood(d.observed, pred->predicted, samples, fit->lapse, &test);
-    s->fold_values.push_back(fit->values);
   }
   s->held_out_deviance = dev;
   s->held_out_log_loss = -ll / static_cast<double>(d.trials.size());
   return Status::Ok();
+}
+
+// --- trials that would separate two candidates ------------------------------------------
+StatusOr<json> SeparatingTrials(const Data& d, const std::vector<perch::v1::Model>& models,
+                                const perch::v1::LauncherScatter& scatter, uint64_t seed,
+                                int threads, const Scored& a_fit, const Scored& b_fit) {
+  json out = json::array();
+  // Candidates to fly: every configuration over the launcher's whole useful range (the
+  // measured range widened to 0.2-3.6 m/s and 0-1 m/s: the trials that separate two
+  // effects are usually outside the campaign that could not), ranked by the total
+  // variation distance between the two predicted outcome mixes.
+  constexpr int kGridSamples = 48;
+  std::vector<Condition> grid;
+  std::map<std::string, const Condition*> first;
+  for (const auto& c : d.conditions) first.emplace(c.configuration, &c);
+  double vn_lo = 0.2, vn_hi = 3.6, vt_lo = 0.0, vt_hi = 1.0;
+  for (const auto& c : d.conditions) {
+    vn_lo = std::min(vn_lo, c.normal_velocity);
+    vn_hi = std::max(vn_hi, c.normal_velocity);
+    vt_lo = std::min(vt_lo, c.tangential_velocity);
+    vt_hi = std::max(vt_hi, c.tangential_velocity);
+  }
+  for (const auto& [name, c] : first) {
+    for (int a = 0; a < 18; ++a) {
+      for (int b = 0; b < 5; ++b) {
+        Condition g = *c;
+        g.normal_velocity = vn_lo + (vn_hi - vn_lo) * a / 17.0;
+        g.tangential_velocity = vt_lo + (vt_hi - vt_lo) * b / 4.0;
+        grid.push_back(g);
+      }
+    }
+  }
+  Predictor gp(models, grid, scatter, seed ^ kPoolKey, kGridSamples, threads);
+  auto p1 = gp.Predict(a_fit.candidate.Patch(a_fit.fit.values));
+  auto p2 = gp.Predict(b_fit.candidate.Patch(b_fit.fit.values));
+  if (!p1.ok()) return p1.status();
+  if (!p2.ok()) return p2.status();
+  auto mix = [&](const Counts& k) {
+    Probabilities q{};
+    for (int c = 0; c < kNumClasses; ++c)
+      q[static_cast<size_t>(c)] = k[static_cast<size_t>(c)] / double(kGridSamples);
+    return q;
+  };
+  auto describe = [](const Probabilities& q) {
+    std::string out;
+    for (int c = 0; c < kNumClasses; ++c) {
+      if (q[static_cast<size_t>(c)] >= 0.1) {
+        out += (out.empty() ? "" : ", ") + std::string(ClassName(c)) + " " +
+               Fmt("%.2f", q[static_cast<size_t>(c)]);
+      }
+    }
+    return out;
+  };
+  std::vector<std::pair<double, int>> diff;
+  for (size_t i = 0; i < grid.size(); ++i) {
+    const Probabilities a = mix((*p1)[i]), b = mix((*p2)[i]);
+    double tv = 0;
+    for (int c = 0; c < kNumClasses; ++c)
+      tv += 0.5 * std::fabs(a[static_cast<size_t>(c)] - b[static_cast<size_t>(c)]);
+    diff.emplace_back(tv, static_cast<int>(i));
+  }
+  std::sort(diff.rbegin(), diff.rend());
+  for (int k = 0; k < 6 && k < static_cast<int>(diff.size()); ++k) {
+    const auto i = static_cast<size_t>(diff[static_cast<size_t>(k)].second);
+    const auto& g = grid[i];
+    const Probabilities a = mix((*p1)[i]), b = mix((*p2)[i]);
+    // Trials for a two-sided 5% test with 80% power on the class that differs most:
+    // n = (z_a + z_b)^2 (pa qa + pb qb) / (pa - pb)^2 with (1.96 + 0.84)^2 = 7.84.
+    int worst = 0;
+    for (int c = 1; c < kNumClasses; ++c) {
+      if (std::fabs(a[static_cast<size_t>(c)] - b[static_cast<size_t>(c)]) >
+          std::fabs(a[static_cast<size_t>(worst)] - b[static_cast<size_t>(worst)]))
+        worst = c;
+    }
+    const double pa = a[static_cast<size_t>(worst)], pb = b[static_cast<size_t>(worst)];
+    const double gap = std::max(std::fabs(pa - pb), 0.05);
+    // At least 5: lapses and scatter make a single flight no test at all.
+    const int trials_needed = std::max(
+        5,
+        static_cast<int>(std::ceil(7.84 * (pa * (1 - pa) + pb * (1 - pb) + 0.02) / (gap * gap))));
+    out.push_back({{"configuration", g.configuration},
+                   {"normal_velocity", g.normal_velocity},
+                   {"tangential_velocity", g.tangential_velocity},
+                   {"outcomes_" + a_fit.candidate.effect, describe(a)},
+                   {"outcomes_" + b_fit.candidate.effect, describe(b)},
+                   {"total_variation", diff[static_cast<size_t>(k)].first},
+                   {"trials_to_separate", trials_needed}});
+  }
+  return out;
+}
+
+// --- force traces ---------------------------------------------------------------------
+// What the traces say (CALIBRATION.md, "Force traces"): residuals per phase against the
+// baseline (and the named effect), and a fit of the trace-only sensor_mount effect on the
+// even traces, judged on the odd ones.
+struct TraceAnalysis {
+  json report;                // calibration.json's "traces"
+  std::vector<double> mount;  // fitted (natural frequency, damping ratio)
+  double held_out_gain = 0;   // relative RMS reduction on the held-out traces
+  bool mount_helps = false;   // held_out_gain >= kTraceGain
+};
+
+StatusOr<std::vector<model::CompiledModel>> CompileAll(const std::vector<perch::v1::Model>& models,
+                                                       const Scored& s) {
+  std::vector<model::CompiledModel> out;
+  for (perch::v1::Model m : models) {
+    PERCH_RETURN_IF_ERROR(ApplyPatch(s.candidate.Patch(s.fit.values), &m));
+    out.push_back(model::Compile(m));
+  }
+  return out;
+}
+
+StatusOr<TraceAnalysis> AnalyseTraces(const Data& d, const std::string& trials_file,
+                                      const std::vector<perch::v1::Model>& models,
+                                      const Scored& baseline, const Scored* named,
+                                      bool mount_on_named, const Candidate& mount) {
+  // Every traced trial simulated at its commanded conditions with the baseline (and the
+  // named effect's) fitted model; the unfiltered sensor forces are kept so a trace-only
+  // effect can be re-applied cheaply for any parameters.
+  struct Pair {
+    ForceTrace measured, raw_base, raw_named;
+  };
+  auto base_models = CompileAll(models, baseline);
+  if (!base_models.ok()) return base_models.status();
+  std::vector<model::CompiledModel> named_models;
+  if (named != nullptr) {
+    auto compiled = CompileAll(models, *named);
+    if (!compiled.ok()) return compiled.status();
+    named_models = std::move(compiled).value();
+  }
+  std::vector<Pair> pairs;
+  sim::Simulator simulator;
+  auto simulate = [&](const model::CompiledModel& m, const sim::Scenario& sc, double dt) {
+    TraceRecorder rec(dt);
+    const auto res = simulator.RunWithTrace(m, sc, &rec, dt);
+    FixTraceWindow(kTraceWindow, res.outcome == sim::Outcome::kSuccess, &rec.trace());
+    return rec.trace();
+  };
+  for (size_t r = 0; r < d.trials.size(); ++r) {
+    const auto& t = d.trials[r];
+    if (t.trace.empty()) continue;
+    auto mt = ReadTrace(RelativeToFile(trials_file, t.trace));
+    if (!mt.ok()) return mt.status().WithContext(trials_file + ":" + std::to_string(t.line));
+    const Condition& c = d.conditions[static_cast<size_t>(d.trial_condition[r])];
+    sim::Scenario sc;
+    sc.surface_angle_deg = c.surface_angle;
+    sc.pitch_deg = c.pitch;
+    sc.normal_velocity = c.normal_velocity;
+    sc.tangential_velocity = c.tangential_velocity;
+    Pair p;
+    p.measured = std::move(mt).value();
+    const auto model_index = static_cast<size_t>(c.model);
+    p.raw_base = simulate((*base_models)[model_index], sc, p.measured.dt);
+    if (named != nullptr) p.raw_named = simulate(named_models[model_index], sc, p.measured.dt);
+    pairs.push_back(std::move(p));
+  }
+  // Residuals of the raw traces through an optional sensor_mount and the 100 Hz filter, on
+  // the traces at even (fit) or odd (held-out) positions, or all (parity -1).
+  auto residual = [&](bool use_named, const std::vector<double>* mount_values, int parity) {
+    model::EffectSet effects;
+    if (mount_values != nullptr) {
+      perch::v1::Model m;
+      ApplyPatch(mount.Patch(*mount_values), &m);  // a library effect: cannot fail
+      effects = model::ConfigureEffects(m.effects());
+    }
+    PhaseResidual total;
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      if (parity >= 0 && static_cast<int>(k % 2) != parity) continue;
+      ForceTrace s = use_named ? pairs[k].raw_named : pairs[k].raw_base;
+      ApplySensorEffects(effects, &s);
+      SensorFilter(&s);
+      total.Add(CompareTraces(pairs[k].measured, s));
+    }
+    return total;
+  };
+  auto phase_json = [](const PhaseResidual& r) {
+    json j;
+    for (int p = 0; p < 3; ++p) j[kPhaseNames[p]] = r.Rms(p);
+    j["total"] = r.TotalRms();
+    return j;
+  };
+  TraceAnalysis out;
+  out.report["traces"] = pairs.size();
+  out.report["baseline_rms_n"] = phase_json(residual(false, nullptr, -1));
+  if (named != nullptr) {
+    out.report[named->candidate.effect + "_rms_n"] = phase_json(residual(true, nullptr, -1));
+  }
+  // sensor_mount on the even traces: a 9 x 6 grid (natural frequency on a log scale, damping
+  // ratio linear over the schema's ranges), then a shrinking coordinate search.
+  const FreeParameter& fp = mount.params[0];
+  const FreeParameter& zp = mount.params[1];
+  std::vector<double> best = {fp.hi, 1.0};
+  double best_rms = 1e300;
+  auto consider = [&](const std::vector<double>& m) {
+    const double r = residual(mount_on_named, &m, 0).TotalRms();
+    if (r < best_rms) {
+      best_rms = r;
+      best = m;
+    }
+  };
+  for (int a = 0; a < 9; ++a) {
+    for (int b = 0; b < 6; ++b) {
+      consider({fp.lo * std::pow(fp.hi / fp.lo, a / 8.0), zp.lo + (zp.hi - zp.lo) * b / 5.0});
+    }
+  }
+  for (int it = 0; it < 3; ++it) {
+    for (int k = 0; k < 2; ++k) {
+      for (double step : {-1.0, 1.0}) {
+        std::vector<double> m = best;
+        m[static_cast<size_t>(k)] =
+            k == 0 ? std::clamp(best[0] * std::pow(1.15, step / (it + 1)), fp.lo, fp.hi)
+                   : std::clamp(best[1] + 0.05 * step / (it + 1), zp.lo, zp.hi);
+        consider(m);
+      }
+    }
+  }
+  const double held_without = residual(mount_on_named, nullptr, 1).TotalRms();
+  const double held_with = residual(mount_on_named, &best, 1).TotalRms();
+  out.mount = best;
+  out.held_out_gain = held_without > 0 ? (held_without - held_with) / held_without : 0;
+  out.mount_helps = held_without > 0 && out.held_out_gain >= kTraceGain;
+  out.report["sensor_mount_fit"] = {
+      {"natural_frequency_hz", best[0]},
+      {"damping_ratio", best[1]},
+      {"held_out_rms_without_n", held_without},
+      {"held_out_rms_with_n", held_with},
+      {"rms_with_n", phase_json(residual(mount_on_named, &best, -1))}};
+  out.report["sensor_mount_reduces_residual"] = out.mount_helps;
+  return out;
 }
 
 }  // namespace
@@ -303,7 +538,7 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     out["log_likelihood"] = baseline.fit.log_likelihood;
     out["log_loss"] = -baseline.fit.log_likelihood / n_trials;
     out["lapse"] = baseline.fit.lapse;
-    std::ofstream(o.out_dir + "/calibration.json") << out.dump(2) << "\n";
+    PERCH_RETURN_IF_ERROR(WriteJson(o.out_dir + "/calibration.json", out));
     return out;
   }
 
@@ -316,22 +551,19 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   // tiny effect that happens to move a few sampled trajectories across a boundary where the
   // data need them); that gain does not survive fresh draws.
   auto confirm = [&](Scored* s) -> Status {
+    if (!s->pooled.empty()) return Status::Ok();
     auto pooled = pool.Predict(s->candidate.Patch(s->fit.values));
     if (!pooled.ok()) return pooled.status();
-    const double lapse = FitLapse(d.observed, *pooled, pool_samples);
-    s->confirmed_ll = LogLikelihood(d.observed, *pooled, pool_samples, lapse);
+    s->pooled = std::move(pooled).value();
+    const double lapse = FitLapse(d.observed, s->pooled, pool_samples);
+    s->confirmed_ll = LogLikelihood(d.observed, s->pooled, pool_samples, lapse);
     return Status::Ok();
   };
+  // Goodness of fit and the trend test (on the pool's prediction, computed once per fit).
   auto gof = [&](Scored* s) -> Status {
-    auto pooled = pool.Predict(s->candidate.Patch(s->fit.values));
-    if (!pooled.ok()) return pooled.status();
-    {
-      const double lapse = FitLapse(d.observed, *pooled, pool_samples);
-      s->confirmed_ll = LogLikelihood(d.observed, *pooled, pool_samples, lapse);
-    }
-    double dev = 0;
-    s->gof_p = BootstrapGof(d, s->fit.predicted, M, s->fit.lapse, *pooled, pool_samples,
-                            o.bootstrap, o.seed, &dev);
+    PERCH_RETURN_IF_ERROR(confirm(s));
+    s->gof_p = BootstrapGof(d, s->fit.predicted, M, s->fit.lapse, s->pooled, pool_samples,
+                            o.bootstrap, o.seed);
     s->trend_z = TrendZ(d, s->fit.predicted, M, s->fit.lapse);
     return Status::Ok();
   };
@@ -357,7 +589,6 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
                                      "' (`perch effects` lists them)");
     if (!e->changes_outcomes()) continue;  // judged on traces below
     Scored s;
-    s.effect = name;
     s.candidate = EffectCandidate(name, *base);
     std::vector<double> st;
     for (int i = 0; i < s.candidate.num_effect_params; ++i)
@@ -436,27 +667,29 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     if (winners.size() >= 2 && winners[1]->aicc - winners[0]->aicc < kAmbiguousAicc) {
       verdict = "ambiguous";
       rival = winners[1];
-      reason = named->effect + " and " + rival->effect + " both beat the baseline and are within " +
-               Fmt("%.1f", rival->aicc - named->aicc) + " AICc of each other";
+      reason = named->candidate.effect + " and " + rival->candidate.effect +
+               " both beat the baseline and are within " + Fmt("%.1f", rival->aicc - named->aicc) +
+               " AICc of each other";
     } else if (std::fabs(named->trend_z) > kTrendZ) {
       verdict = "unexplained";
-      reason = named->effect +
+      reason = named->candidate.effect +
                " improves the fit, but the success residuals still trend with the "
                "trial order (z = " +
                Fmt("%.1f", named->trend_z) +
                "): something changes during the campaign (pad wear?) that no library effect models";
     } else if (named->gof_p < kGofAlpha) {
       verdict = "unexplained";
-      reason = named->effect +
+      reason = named->candidate.effect +
                " is the best candidate but the model with it still does not fit "
                "(goodness-of-fit p = " +
                Fmt("%.3f", named->gof_p) + ")";
     } else {
       verdict = "named";
-      reason =
-          named->effect + " beats the baseline by " + Fmt("%.1f", baseline.aicc - named->aicc) +
-          " AICc and " + Fmt("%.1f", baseline.held_out_deviance - named->held_out_deviance) +
-          " held-out deviance, and the model with it fits (p = " + Fmt("%.2f", named->gof_p) + ")";
+      reason = named->candidate.effect + " beats the baseline by " +
+               Fmt("%.1f", baseline.aicc - named->aicc) + " AICc and " +
+               Fmt("%.1f", baseline.held_out_deviance - named->held_out_deviance) +
+               " held-out deviance, and the model with it fits (p = " + Fmt("%.2f", named->gof_p) +
+               ")";
     }
     if (verdict == "named" || verdict == "ambiguous") {
       named_copy.intervals.clear();
@@ -477,251 +710,40 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   json separating = json::array();
   if (verdict == "ambiguous") {
     t0 = Clock::now();
-    // Candidates to fly: every configuration over the launcher's whole useful range (the
-    // measured range widened to 0.2-3.6 m/s and 0-1 m/s: the trials that separate two
-    // effects are usually outside the campaign that could not), ranked by the total
-    // variation distance between the two predicted outcome mixes.
-    constexpr int kGridSamples = 48;
-    std::vector<Condition> grid;
-    std::map<std::string, const Condition*> first;
-    for (const auto& c : d.conditions) first.emplace(c.configuration, &c);
-    double vn_lo = 0.2, vn_hi = 3.6, vt_lo = 0.0, vt_hi = 1.0;
-    for (const auto& c : d.conditions) {
-      vn_lo = std::min(vn_lo, c.normal_velocity);
-      vn_hi = std::max(vn_hi, c.normal_velocity);
-      vt_lo = std::min(vt_lo, c.tangential_velocity);
-      vt_hi = std::max(vt_hi, c.tangential_velocity);
-    }
-    for (const auto& [name, c] : first) {
-      for (int a = 0; a < 18; ++a) {
-        for (int b = 0; b < 5; ++b) {
-          Condition g = *c;
-          g.normal_velocity = vn_lo + (vn_hi - vn_lo) * a / 17.0;
-          g.tangential_velocity = vt_lo + (vt_hi - vt_lo) * b / 4.0;
-          grid.push_back(g);
-        }
-      }
-    }
-    Predictor gp(models, grid, o.scatter, o.seed ^ kPoolKey, kGridSamples, o.threads);
-    auto p1 = gp.Predict(named->candidate.Patch(named->fit.values));
-    auto p2 = gp.Predict(rival->candidate.Patch(rival->fit.values));
-    if (!p1.ok()) return p1.status();
-    if (!p2.ok()) return p2.status();
-    auto mix = [&](const Counts& k) {
-      Probabilities q{};
-      for (int c = 0; c < kNumClasses; ++c)
-        q[static_cast<size_t>(c)] = k[static_cast<size_t>(c)] / double(kGridSamples);
-      return q;
-    };
-    auto describe = [](const Probabilities& q) {
-      std::string out;
-      for (int c = 0; c < kNumClasses; ++c) {
-        if (q[static_cast<size_t>(c)] >= 0.1) {
-          out += (out.empty() ? "" : ", ") + std::string(ClassName(c)) + " " +
-                 Fmt("%.2f", q[static_cast<size_t>(c)]);
-        }
-      }
-      return out;
-    };
-    std::vector<std::pair<double, int>> diff;
-    for (size_t i = 0; i < grid.size(); ++i) {
-      const Probabilities a = mix((*p1)[i]), b = mix((*p2)[i]);
-      double tv = 0;
-      for (int c = 0; c < kNumClasses; ++c)
-        tv += 0.5 * std::fabs(a[static_cast<size_t>(c)] - b[static_cast<size_t>(c)]);
-      diff.emplace_back(tv, static_cast<int>(i));
-    }
-    std::sort(diff.rbegin(), diff.rend());
-    for (int k = 0; k < 6 && k < static_cast<int>(diff.size()); ++k) {
-      const auto i = static_cast<size_t>(diff[static_cast<size_t>(k)].second);
-      const auto& g = grid[i];
-      const Probabilities a = mix((*p1)[i]), b = mix((*p2)[i]);
-      // Trials for a two-sided 5% test with 80% power on the class that differs most:
-      // n = (z_a + z_b)^2 (pa qa + pb qb) / (pa - pb)^2 with (1.96 + 0.84)^2 = 7.84.
-      int worst = 0;
-      for (int c = 1; c < kNumClasses; ++c) {
-        if (std::fabs(a[static_cast<size_t>(c)] - b[static_cast<size_t>(c)]) >
-            std::fabs(a[static_cast<size_t>(worst)] - b[static_cast<size_t>(worst)]))
-          worst = c;
-      }
-      const double pa = a[static_cast<size_t>(worst)], pb = b[static_cast<size_t>(worst)];
-      const double gap = std::max(std::fabs(pa - pb), 0.05);
-      // At least 5: lapses and scatter make a single flight no test at all.
-      const int trials_needed = std::max(
-          5,
-          static_cast<int>(std::ceil(7.84 * (pa * (1 - pa) + pb * (1 - pb) + 0.02) / (gap * gap))));
-      separating.push_back({{"configuration", g.configuration},
-                            {"normal_velocity", g.normal_velocity},
-                            {"tangential_velocity", g.tangential_velocity},
-                            {"outcomes_" + named->effect, describe(a)},
-                            {"outcomes_" + rival->effect, describe(b)},
-                            {"total_variation", diff[static_cast<size_t>(k)].first},
-                            {"trials_to_separate", trials_needed}});
-    }
+    auto trials_json = SeparatingTrials(d, models, o.scatter, o.seed, o.threads, *named, *rival);
+    if (!trials_json.ok()) return trials_json.status();
+    separating = std::move(trials_json).value();
     timing["separating trials"] = Seconds(t0);
   }
 
   // --- traces --------------------------------------------------------------------------
-  json trace_json;
-  std::string trace_effect;
-  std::vector<double> trace_values;
+  Candidate mount = EffectCandidate("sensor_mount", *base);
+  mount.params.resize(static_cast<size_t>(mount.num_effect_params));  // no nuisance: traces only
+  std::optional<TraceAnalysis> traces;
   if (d.any_trace) {
     t0 = Clock::now();
-    const std::string dir = o.measured.find('/') == std::string::npos
-                                ? "."
-                                : o.measured.substr(0, o.measured.find_last_of('/'));
-    // Simulate every traced trial at its commanded conditions with the baseline (and the
-    // named effect's) fitted model; keep the unfiltered sensor forces so a trace-only
-    // effect can be re-applied cheaply for any parameters.
-    struct Pair {
-      ForceTrace measured, raw_base, raw_named;
-      int row;
-    };
-    std::vector<Pair> pairs;
-    sim::Simulator simulator;
-    auto model_for = [&](const Scored& s, int model_index) {
-      perch::v1::Model m = models[static_cast<size_t>(model_index)];
-      ApplyPatch(s.candidate.Patch(s.fit.values), &m);
-      return m;
-    };
-    for (size_t r = 0; r < d.trials.size(); ++r) {
-      const auto& t = d.trials[r];
-      if (t.trace.empty()) continue;
-      auto mt = ReadTrace(t.trace[0] == '/' ? t.trace : dir + "/" + t.trace);
-      if (!mt.ok()) return mt.status().WithContext(o.measured + ":" + std::to_string(t.line));
-      const Condition& c = d.conditions[static_cast<size_t>(d.trial_condition[r])];
-      sim::Scenario sc;
-      sc.surface_angle_deg = c.surface_angle;
-      sc.pitch_deg = c.pitch;
-      sc.normal_velocity = c.normal_velocity;
-      sc.tangential_velocity = c.tangential_velocity;
-      Pair p;
-      p.measured = std::move(mt).value();
-      p.row = static_cast<int>(r);
-      {
-        TraceRecorder rec(p.measured.dt);
-        const auto res = simulator.RunWithTrace(model::Compile(model_for(baseline, c.model)), sc,
-                                                &rec, p.measured.dt);
-        p.raw_base = rec.trace();
-        FixTraceWindow(kTraceWindow, res.outcome == sim::Outcome::kSuccess, &p.raw_base);
-      }
-      if (named != nullptr) {
-        TraceRecorder rec(p.measured.dt);
-        const auto res = simulator.RunWithTrace(model::Compile(model_for(*named, c.model)), sc,
-                                                &rec, p.measured.dt);
-        p.raw_named = rec.trace();
-        FixTraceWindow(kTraceWindow, res.outcome == sim::Outcome::kSuccess, &p.raw_named);
-      }
-      pairs.push_back(std::move(p));
-    }
-    // Residuals of raw traces through an optional sensor_mount and the 100 Hz filter, on
-    // the traces with even (fit) or odd (held-out) positions.
-    auto residual = [&](bool use_named, const double* mount, int parity) {
-      PhaseResidual total;
-      for (size_t k = 0; k < pairs.size(); ++k) {
-        if (parity >= 0 && static_cast<int>(k % 2) != parity) continue;
-        ForceTrace s = use_named ? pairs[k].raw_named : pairs[k].raw_base;
-        if (mount != nullptr) {
-          perch::v1::Model m;
-          m.mutable_effects()->mutable_sensor_mount()->set_enabled(true);
-          m.mutable_effects()->mutable_sensor_mount()->set_natural_frequency(mount[0]);
-          m.mutable_effects()->mutable_sensor_mount()->set_damping_ratio(mount[1]);
-          ApplySensorEffects(m, &s);
-        }
-        SensorFilter(&s);
-        total.Add(CompareTraces(pairs[k].measured, s));
-      }
-      return total;
-    };
-    auto phase_json = [](const PhaseResidual& r) {
-      json j;
-      for (int p = 0; p < 3; ++p) j[kPhaseNames[p]] = r.Rms(p);
-      j["total"] = r.TotalRms();
-      return j;
-    };
-    const PhaseResidual base_all = residual(false, nullptr, -1);
-    trace_json["traces"] = pairs.size();
-    trace_json["baseline_rms_n"] = phase_json(base_all);
-    if (named != nullptr)
-      trace_json[named->effect + "_rms_n"] = phase_json(residual(true, nullptr, -1));
-    // Fit sensor_mount (natural frequency, damping ratio) on the even traces: a grid, then
-    // Subplex; score on the odd ones.
-    const auto* nf =
-        perch::v1::SensorMountEffect::descriptor()->FindFieldByName("natural_frequency");
-    const auto* dr = perch::v1::SensorMountEffect::descriptor()->FindFieldByName("damping_ratio");
-    const double f_lo = nf->options().GetExtension(perch::v1::min),
-                 f_hi = nf->options().GetExtension(perch::v1::max);
-    const double z_lo = dr->options().GetExtension(perch::v1::min),
-                 z_hi = dr->options().GetExtension(perch::v1::max);
-    const bool use_named = named != nullptr && verdict == "named";
-    double best[2] = {f_hi, 1.0}, best_rms = 1e300;
-    for (int a = 0; a < 9; ++a) {
-      for (int b = 0; b < 6; ++b) {
-        const double m[2] = {f_lo * std::pow(f_hi / f_lo, a / 8.0), z_lo + (z_hi - z_lo) * b / 5.0};
-        const double r = residual(use_named, m, 0).TotalRms();
-        if (r < best_rms) {
-          best_rms = r;
-          best[0] = m[0];
-          best[1] = m[1];
-        }
-      }
-    }
-    for (int it = 0; it < 3; ++it) {  // local refinement: shrinking coordinate search
-      for (int k = 0; k < 2; ++k) {
-        for (double step : {-1.0, 1.0}) {
-          double m[2] = {best[0], best[1]};
-          m[k] = k == 0 ? std::clamp(best[0] * std::pow(1.15, step / (it + 1)), f_lo, f_hi)
-                        : std::clamp(best[1] + 0.05 * step / (it + 1), z_lo, z_hi);
-          const double r = residual(use_named, m, 0).TotalRms();
-          if (r < best_rms) {
-            best_rms = r;
-            best[0] = m[0];
-            best[1] = m[1];
-          }
-        }
-      }
-    }
-    const double held_without = residual(use_named, nullptr, 1).TotalRms();
-    const double held_with = residual(use_named, best, 1).TotalRms();
-    trace_json["sensor_mount_fit"] = {{"natural_frequency_hz", best[0]},
-                                      {"damping_ratio", best[1]},
-                                      {"held_out_rms_without_n", held_without},
-                                      {"held_out_rms_with_n", held_with},
-                                      {"rms_with_n", phase_json(residual(use_named, best, -1))}};
-    const bool mount_helps =
-        held_without > 0 && (held_without - held_with) / held_without >= kTraceGain;
-    trace_json["sensor_mount_reduces_residual"] = mount_helps;
-    if (mount_helps) {
-      trace_effect = "sensor_mount";
-      trace_values = {best[0], best[1]};
-    }
+    auto analysis = AnalyseTraces(d, o.measured, models, baseline, named,
+                                  named != nullptr && verdict == "named", mount);
+    if (!analysis.ok()) return analysis.status();
+    traces = std::move(analysis).value();
     timing["trace comparison"] = Seconds(t0);
   }
   // A trace-only effect is named when the outcomes show no discrepancy and the traces
   // improve with it on held-out traces.
   json effect_json = nullptr, params_json = json::array();
-  if (verdict == "no_discrepancy" && !trace_effect.empty()) {
+  const bool mount_named = verdict == "no_discrepancy" && traces && traces->mount_helps;
+  if (mount_named) {
     verdict = "named";
     reason =
         "outcomes agree with the baseline; force traces disagree and the sensor_mount "
         "effect reduces the held-out trace residual by " +
-        Fmt("%.0f",
-            100 *
-                (1 - trace_json["sensor_mount_fit"]["held_out_rms_with_n"].get<double>() /
-                         trace_json["sensor_mount_fit"]["held_out_rms_without_n"].get<double>())) +
-        "%";
-    effect_json = trace_effect;
-    params_json = {{{"name", "sensor_mount.natural_frequency"},
-                    {"value", trace_values[0]},
-                    {"unit", "Hz"},
-                    {"nuisance", false}},
-                   {{"name", "sensor_mount.damping_ratio"},
-                    {"value", trace_values[1]},
-                    {"unit", "1"},
-                    {"nuisance", false}}};
+        Fmt("%.0f", 100 * traces->held_out_gain) + "%";
+    effect_json = mount.effect;
+    params_json = ValuesJson(mount, traces->mount, nullptr);
   } else if (named != nullptr && (verdict == "named" || verdict == "ambiguous")) {
-    effect_json =
-        verdict == "named" ? json(named->effect) : json::array({named->effect, rival->effect});
+    effect_json = verdict == "named"
+                      ? json(named->candidate.effect)
+                      : json::array({named->candidate.effect, rival->candidate.effect});
     params_json = ValuesJson(named->candidate, named->fit.values, &named->intervals);
   }
 
@@ -731,15 +753,13 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   {
     perch::v1::Model m = *base;
     ApplyPatch(after.candidate.Patch(after.fit.values), &m);
-    if (effect_json.is_string() && effect_json.get<std::string>() == "sensor_mount") {
-      ApplyPatch({{"sensor_mount"}, {}}, &m);
-      m.mutable_effects()->mutable_sensor_mount()->set_natural_frequency(trace_values[0]);
-      m.mutable_effects()->mutable_sensor_mount()->set_damping_ratio(trace_values[1]);
-    }
+    if (mount_named) PERCH_RETURN_IF_ERROR(ApplyPatch(mount.Patch(traces->mount), &m));
     std::ofstream f(o.out_dir + "/model.yaml");
     f << "# perch calibrate " << o.measured << ": verdict " << verdict << "\n"
       << "# the measured trials' model with the fitted nuisance parameters"
-      << (after.effect.empty() ? "" : " and " + after.effect + " switched on at its fitted values")
+      << (after.candidate.effect.empty()
+              ? ""
+              : " and " + after.candidate.effect + " switched on at its fitted values")
       << "\n"
       << config::ToYaml(m);
     if (!f) return Status::IoError(o.out_dir + "/model.yaml: cannot write");
@@ -775,7 +795,7 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
                   {"confusion", Confusion(d, after.fit.predicted, M, after.fit.lapse)}};
   json cj = json::array();
   for (const auto& s : cands) {
-    cj.push_back({{"effect", s.effect},
+    cj.push_back({{"effect", s.candidate.effect},
                   {"aicc_gain", baseline.aicc - s.aicc},
                   {"deviance", s.deviance},
                   {"held_out_deviance",
@@ -788,15 +808,14 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   }
   out["candidates"] = cj;
   if (!separating.empty()) out["separating_trials"] = separating;
-  if (!trace_json.is_null()) out["traces"] = trace_json;
+  if (traces) out["traces"] = traces->report;
 
   // Per-condition residuals (the discrepancy map's numbers).
   json cells = json::array();
   std::vector<envelope::MeasuredPoint> before_points, after_points;
   for (size_t i = 0; i < d.conditions.size(); ++i) {
     const auto& c = d.conditions[i];
-    uint32_t n = 0;
-    for (uint32_t v : d.observed[i]) n += v;
+    const uint32_t n = Total(d.observed[i]);
     const double pb = ClassProbabilities(baseline.fit.predicted[i], M, baseline.fit.lapse)[0];
     const double pa = ClassProbabilities(after.fit.predicted[i], M, after.fit.lapse)[0];
     const double rb = DevianceResidual(d.observed[i][0], n, pb),
@@ -898,7 +917,7 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   out["timing_s"] = timing;
   out["trajectories"] = predictor.trajectories() + pool.trajectories();
   out["fit_evaluations"] = fitter.evaluations();
-  std::ofstream(o.out_dir + "/calibration.json") << out.dump(2) << "\n";
+  PERCH_RETURN_IF_ERROR(WriteJson(o.out_dir + "/calibration.json", out));
   return out;
 }
 

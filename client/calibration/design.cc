@@ -3,17 +3,10 @@
 #include "client/cli/model_loading.h"
 #include "client/sweep/sweep_loader.h"
 #include "common/config/yaml_proto.h"
+#include "common/util/paths.h"
 #include "worker/runner/sweep.h"
 
 namespace perch::calibration {
-namespace {
-
-std::string DirectoryOf(const std::string& path) {
-  const size_t slash = path.find_last_of('/');
-  return slash == std::string::npos ? "." : path.substr(0, slash);
-}
-
-}  // namespace
 
 StatusOr<LoadedDesign> LoadDesign(const std::string& path) {
   LoadedDesign out;

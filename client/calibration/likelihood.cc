@@ -45,8 +45,7 @@ double Deviance(const std::vector<Counts>& obs, const std::vector<Counts>& pred,
   double d = 0;
   ForEach(obs.size(), subset, [&](size_t i) {
     const Probabilities q = ClassProbabilities(pred[i], samples, lapse);
-    double n = 0;
-    for (uint32_t v : obs[i]) n += v;
+    const double n = Total(obs[i]);
     for (int c = 0; c < kNumClasses; ++c) {
       const double k = obs[i][static_cast<size_t>(c)];
       if (k > 0) d += 2 * k * std::log(k / (n * q[static_cast<size_t>(c)]));
@@ -94,9 +93,7 @@ double DevianceResidual(uint32_t k, uint32_t n, double p) {
 
 uint32_t NumTrials(const std::vector<Counts>& obs, const std::vector<int>* subset) {
   uint32_t n = 0;
-  ForEach(obs.size(), subset, [&](size_t i) {
-    for (uint32_t v : obs[i]) n += v;
-  });
+  ForEach(obs.size(), subset, [&](size_t i) { n += Total(obs[i]); });
   return n;
 }
 

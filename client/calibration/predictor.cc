@@ -36,13 +36,7 @@ const char* ClassName(int cls) {
 
 Status ApplyPatch(const ModelPatch& patch, perch::v1::Model* model) {
   for (const std::string& name : patch.enable) {
-    const auto* field = model::EffectField(name);
-    if (field == nullptr) {
-      return Status::InvalidArgument("unknown effect '" + name + "' (`perch effects` lists them)");
-    }
-    auto* effects = model->mutable_effects();
-    auto* fx = effects->GetReflection()->MutableMessage(effects, field);
-    fx->GetReflection()->SetBool(fx, fx->GetDescriptor()->FindFieldByName("enabled"), true);
+    PERCH_RETURN_IF_ERROR(model::EnableEffect(name, model));
   }
   for (const auto& [path, value] : patch.values) config::SetDouble(model, path, value);
   return Status::Ok();
@@ -128,19 +122,17 @@ StatusOr<std::vector<Counts>> Predictor::Predict(const ModelPatch& patch,
                                                  const std::vector<int>* subset) {
   auto outcomes = Outcomes(patch, subset);
   if (!outcomes.ok()) return outcomes.status();
+  // Conditions outside the subset were not run: they keep zero counts.
   std::vector<Counts> counts(conditions_.size(), Counts{});
-  for (size_t c = 0; c < conditions_.size(); ++c) {
+  auto count = [&](size_t c) {
     for (int s = 0; s < samples_; ++s) {
       ++counts[c][(*outcomes)[c * static_cast<size_t>(samples_) + static_cast<size_t>(s)]];
     }
-  }
-  if (subset != nullptr) {
-    // Conditions outside the subset were not run: report zero counts for them.
-    std::vector<bool> in(conditions_.size(), false);
-    for (int c : *subset) in[static_cast<size_t>(c)] = true;
-    for (size_t c = 0; c < conditions_.size(); ++c) {
-      if (!in[c]) counts[c] = Counts{};
-    }
+  };
+  if (subset == nullptr) {
+    for (size_t c = 0; c < conditions_.size(); ++c) count(c);
+  } else {
+    for (int c : *subset) count(static_cast<size_t>(c));
   }
   return counts;
 }

@@ -30,6 +30,12 @@ namespace perch::calibration {
 inline constexpr int kNumClasses = 6;
 inline constexpr int kUnknownClass = 5;
 using Counts = std::array<uint32_t, kNumClasses>;
+/// Trials (or samples) counted in `k`.
+inline uint32_t Total(const Counts& k) {
+  uint32_t n = 0;
+  for (uint32_t v : k) n += v;
+  return n;
+}
 
 /// Class index of a simulated outcome.
 int ClassOf(sim::Outcome outcome);

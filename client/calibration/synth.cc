@@ -6,10 +6,9 @@
 #include <boost/math/special_functions/erf.hpp>
 #include <cmath>
 #include <cstdio>
-#include <numeric>
 
 #include "client/calibration/traces.h"
-#include "perch/v1/options.pb.h"
+#include "common/util/paths.h"
 #include "worker/model/compiled_model.h"
 #include "worker/model/effects.h"
 #include "worker/runner/sampler.h"
@@ -25,17 +24,11 @@ constexpr uint32_t kStreamNoise = 1003;
 
 double StandardNormal(double u) { return -std::sqrt(2.0) * boost::math::erfc_inv(2.0 * u); }
 
-std::string DirectoryOf(const std::string& path) {
-  const size_t slash = path.find_last_of('/');
-  return slash == std::string::npos ? "." : path.substr(0, slash);
-}
-
-// `target` relative to directory `dir` when it lies below it, else absolute-or-as-given.
-std::string RelativeTo(const std::string& dir, const std::string& target) {
-  const std::string prefix = dir + "/";
-  if (target.rfind(prefix, 0) == 0) return target.substr(prefix.size());
-  if (dir == ".") return target;
-  return target;
+// How the trials file names a trace written at `target`: relative to the trials file's
+// directory when it lies below it (the trials format's convention), else as given.
+std::string TraceName(const std::string& trials_file, const std::string& target) {
+  const std::string prefix = DirectoryOf(trials_file) + "/";
+  return target.rfind(prefix, 0) == 0 ? target.substr(prefix.size()) : target;
 }
 
 }  // namespace
@@ -46,14 +39,7 @@ Status ParseEffectSetting(const std::string& text, ModelPatch* patch) {
   const size_t dot = key.find('.');
   const std::string name = key.substr(0, dot);
   const auto* field = model::EffectField(name);
-  if (field == nullptr) {
-    std::string known;
-    for (int i = 0; i < model::NumRegisteredEffects(); ++i) {
-      known += std::string(i ? ", " : "") + std::string(model::RegisteredEffect(i).name());
-    }
-    return Status::InvalidArgument("--effect " + text + ": unknown effect '" + name +
-                                   "' (known: " + known + ")");
-  }
+  if (field == nullptr) return model::UnknownEffect(name).WithContext("--effect " + text);
   patch->enable.push_back(name);
   if (eq == std::string::npos) return Status::Ok();
   const auto* type = field->message_type();
@@ -83,13 +69,11 @@ Status ParseEffectSetting(const std::string& text, ModelPatch* patch) {
   if (value_text.empty() || *end != '\0' || !std::isfinite(value)) {
     return Status::InvalidArgument("--effect " + text + ": '" + value_text + "' is not a number");
   }
-  const auto& o = param->options();
-  if ((o.HasExtension(perch::v1::min) && value < o.GetExtension(perch::v1::min)) ||
-      (o.HasExtension(perch::v1::max) && value > o.GetExtension(perch::v1::max))) {
-    return Status::InvalidArgument(
-        "--effect " + text + ": " + name + "." + param->name() + " must lie in [" +
-        std::to_string(o.GetExtension(perch::v1::min)) + ", " +
-        std::to_string(o.GetExtension(perch::v1::max)) + "] " + o.GetExtension(perch::v1::unit));
+  const config::FieldRange range = config::RangeOf(param);
+  if (value < range.min || value > range.max) {
+    return Status::InvalidArgument("--effect " + text + ": " + name + "." + param->name() +
+                                   " must lie in [" + std::to_string(range.min) + ", " +
+                                   std::to_string(range.max) + "] " + range.unit);
   }
   auto path = config::ResolveDoublePath(perch::v1::Model::descriptor(),
                                         "effects." + field->name() + "." + param->name());
@@ -209,7 +193,7 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
       SensorFilter(&t);
       const std::string path = options.traces_dir + "/" + std::to_string(id) + ".csv";
       PERCH_RETURN_IF_ERROR(WriteTrace(path, t));
-      trace_field = RelativeTo(DirectoryOf(out_csv), path);
+      trace_field = TraceName(out_csv, path);
       ++summary.traces;
     }
     std::fprintf(f, "%d,%s,%.4f,%.4f,%s,%.4f,%.4f,%s,%s\n", id, k.configuration.c_str(),

@@ -83,7 +83,10 @@ void FixTraceWindow(double window, bool success, ForceTrace* t) {
 }
 
 void ApplySensorEffects(const perch::v1::Model& model, ForceTrace* trace) {
-  const model::EffectSet set = model::ConfigureEffects(model.effects());
+  ApplySensorEffects(model::ConfigureEffects(model.effects()), trace);
+}
+
+void ApplySensorEffects(const model::EffectSet& set, ForceTrace* trace) {
   for (int i = 0; i < set.count; ++i) {
     const auto& a = set.items[static_cast<size_t>(i)];
     a.effect->FilterSensor(a, trace->dt, trace->normal.data(), trace->shear.data(),

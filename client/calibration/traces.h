@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "common/util/status.h"
+#include "worker/model/effects.h"
 #include "worker/sim/simulator.h"
 
 namespace perch::calibration {
@@ -55,8 +56,10 @@ class TraceRecorder final : public sim::TraceSink {
 inline constexpr double kTraceWindow = 0.25;  // s
 void FixTraceWindow(double window, bool success, ForceTrace* trace);
 
-/// Applies the trace-only effects enabled in `model` (their FilterSensor) to `trace`.
+/// Applies the trace-only effects enabled in `model` (their FilterSensor) to `trace`; the
+/// second form takes the effects already configured (for loops over many traces).
 void ApplySensorEffects(const perch::v1::Model& model, ForceTrace* trace);
+void ApplySensorEffects(const model::EffectSet& effects, ForceTrace* trace);
 
 Status WriteTrace(const std::string& path, const ForceTrace& trace);
 /// Reads a trace CSV; errors name the file and line.

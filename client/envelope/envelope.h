@@ -80,7 +80,8 @@ struct MeasuredPoint {
   int n = 0;
   /// Calibration's discrepancy map: the deviance residual of k/n against the model (NaN
   /// for none). When set, the marker gets a ring coloured by it (red: fewer successes than
-  /// predicted, blue: more; full colour at |r| >= 3) and the label shows it where |r| >= 2 (instead of k/n).
+  /// predicted, blue: more; full colour at |r| >= 3) and the label shows it where |r| >= 2 (instead
+  /// of k/n).
   double residual = std::numeric_limits<double>::quiet_NaN();
 };
 

@@ -7,17 +7,13 @@
 
 #include "client/cli/model_loading.h"
 #include "common/config/yaml_proto.h"
-#include "perch/v1/options.pb.h"
+#include "common/util/paths.h"
+#include "worker/model/effects.h"
 #include "worker/model/paper_parameters.h"
 #include "worker/runner/sweep.h"
 
 namespace perch::cli {
 namespace {
-
-std::string DirectoryOf(const std::string& path) {
-  const size_t slash = path.find_last_of('/');
-  return slash == std::string::npos ? "." : path.substr(0, slash);
-}
 
 // The YAML node a field path ("uncertainty[1].sd") points at, or the deepest node found.
 YAML::Node NodeAt(const YAML::Node& root, const std::string& path) {
@@ -51,26 +47,6 @@ std::string Where(const std::string& file, const YAML::Node& node) {
   return out.str();
 }
 
-// Switches an effect on by its user-facing name.
-Status EnableEffect(const std::string& name, perch::v1::Model* model) {
-  perch::v1::Effects* effects = model->mutable_effects();
-  const auto* type = effects->GetDescriptor();
-  std::string known;
-  for (int i = 0; i < type->field_count(); ++i) {
-    const auto* field = type->field(i);
-    const std::string& effect_name =
-        field->message_type()->options().GetExtension(perch::v1::effect_name);
-    if (effect_name == name) {
-      auto* fx = effects->GetReflection()->MutableMessage(effects, field);
-      fx->GetReflection()->SetBool(fx, fx->GetDescriptor()->FindFieldByName("enabled"), true);
-      return Status::Ok();
-    }
-    known += (known.empty() ? "" : ", ") + effect_name;
-  }
-  return Status::InvalidArgument("unknown effect '" + name + "' (known: " + known +
-                                 "; `perch effects` lists them)");
-}
-
 // Resolves `spec`; `root` (may be undefined) is the YAML it came from, for line numbers.
 StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::string& base_dir,
                                        const std::vector<std::string>& extra_sets,
@@ -89,7 +65,7 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
         config::MergeYamlFile(file, &base, options).WithContext(at("model_file") + ": model_file"));
   }
   for (int i = 0; i < spec.effects_size(); ++i) {
-    PERCH_RETURN_IF_ERROR(EnableEffect(spec.effects(i), &base)
+    PERCH_RETURN_IF_ERROR(model::EnableEffect(spec.effects(i), &base)
                               .WithContext(at("effects[" + std::to_string(i) + "]") + ": effects[" +
                                            std::to_string(i) + "]"));
   }
@@ -157,8 +133,7 @@ Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* s
     if (!ext.IsScalar()) {
       return Status::InvalidArgument(Where(path, ext) + ": extends must be a file name");
     }
-    const std::string base =
-        ext.Scalar()[0] == '/' ? ext.Scalar() : DirectoryOf(path) + "/" + ext.Scalar();
+    const std::string base = RelativeToFile(path, ext.Scalar());
     YAML::Node base_root;
     std::string base_dir;
     PERCH_RETURN_IF_ERROR(ReadSweepFile(base, depth + 1, spec, &base_root, &base_dir)

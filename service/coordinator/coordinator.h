@@ -45,11 +45,11 @@ struct CoordinatorOptions {
   // (milliseconds on a LAN), short because a sweep submitted later waits behind it
   // (0.5 s gave the first of two simultaneous sweeps a visible head start).
   double queue_seconds = 0.2;
-  int min_jobs_per_thread = 2;     // ... but at least this many jobs per worker thread
-  int max_jobs_per_thread = 64;    // ... and at most this many
-  double min_deadline_s = 10;      // a job is re-issued if not back after this long ...
-  double deadline_factor = 20;     // ... or this many times its expected duration, if longer
-  double worker_silence_s = 3;     // a worker not heard from for this long is lost
+  int min_jobs_per_thread = 2;   // ... but at least this many jobs per worker thread
+  int max_jobs_per_thread = 64;  // ... and at most this many
+  double min_deadline_s = 10;    // a job is re-issued if not back after this long ...
+  double deadline_factor = 20;   // ... or this many times its expected duration, if longer
+  double worker_silence_s = 3;   // a worker not heard from for this long is lost
 };
 
 /// Counters exported as metrics (Prometheus text by the coordinator binary).

@@ -91,10 +91,11 @@ class DdsBus final : public Bus {
     if (participant_ < 0) {
       std::string hint;
       if (secured_) {
-        hint = ": DDS Security refused this identity (certificate expired, not yet valid or not "
-               "signed by the IdentityCA, wrong private key, permissions or governance not "
-               "signed by the PermissionsCA or not granting domain " +
-               std::to_string(o.domain) + "; Cyclone's message above says which)";
+        hint =
+            ": DDS Security refused this identity (certificate expired, not yet valid or not "
+            "signed by the IdentityCA, wrong private key, permissions or governance not "
+            "signed by the PermissionsCA or not granting domain " +
+            std::to_string(o.domain) + "; Cyclone's message above says which)";
       }
       return Status::Unavailable("DDS participant: " + RetcodeText(participant_) + hint);
     }
@@ -107,11 +108,10 @@ class DdsBus final : public Bus {
       const dds_entity_t topic = TopicEntity(s.topic);
       if (topic < 0) {
         dds_delete_qos(sq);
-        return Status::Unavailable(std::string("DDS reader on ") + spec.name + " (its topic): " +
-                                   RetcodeText(topic) +
-                                   SecurityHint(topic, std::string("allow subscribe on ") +
-                                                           spec.name + PartitionText(s.partition) +
-                                                           ", no rule even names the topic"));
+        return Status::Unavailable(
+            std::string("DDS reader on ") + spec.name + " (its topic): " + RetcodeText(topic) +
+            SecurityHint(topic, std::string("allow subscribe on ") + spec.name +
+                                    PartitionText(s.partition) + ", no rule even names the topic"));
       }
       const dds_entity_t sub = dds_create_subscriber(participant_, sq, nullptr);
       dds_delete_qos(sq);
@@ -120,10 +120,10 @@ class DdsBus final : public Bus {
       const dds_entity_t reader = dds_create_reader(sub, topic, rq, nullptr);
       dds_delete_qos(rq);
       if (reader < 0) {
-        return Status::Unavailable(std::string("DDS reader on ") + spec.name + ": " +
-                                   RetcodeText(reader) +
-                                   SecurityHint(reader, std::string("allow subscribe on ") +
-                                                            spec.name + PartitionText(s.partition)));
+        return Status::Unavailable(
+            std::string("DDS reader on ") + spec.name + ": " + RetcodeText(reader) +
+            SecurityHint(reader, std::string("allow subscribe on ") + spec.name +
+                                     PartitionText(s.partition)));
       }
       // Incompatible QoS silently does not match: count it.
       dds_set_status_mask(reader, DDS_REQUESTED_INCOMPATIBLE_QOS_STATUS);
@@ -233,11 +233,11 @@ class DdsBus final : public Bus {
     const TopicSpec& spec = kTopics[static_cast<int>(topic)];
     const dds_entity_t topic_entity = TopicEntity(topic);
     if (topic_entity < 0) {
-      return Status::Unavailable(std::string("DDS writer on ") + spec.name + " (its topic): " +
-                                 RetcodeText(topic_entity) +
-                                 SecurityHint(topic_entity, std::string("allow publish on ") +
-                                                                spec.name + PartitionText(partition) +
-                                                                ", no rule even names the topic"));
+      return Status::Unavailable(
+          std::string("DDS writer on ") + spec.name + " (its topic): " + RetcodeText(topic_entity) +
+          SecurityHint(topic_entity, std::string("allow publish on ") + spec.name +
+                                         PartitionText(partition) +
+                                         ", no rule even names the topic"));
     }
     dds_qos_t* pq = dds_create_qos();
     if (!partition.empty()) dds_qset_partition1(pq, partition.c_str());
@@ -248,9 +248,9 @@ class DdsBus final : public Bus {
     const dds_entity_t w = dds_create_writer(pub, topic_entity, wq, nullptr);
     dds_delete_qos(wq);
     if (w < 0) {
-      return Status::Unavailable(std::string("DDS writer on ") + spec.name + ": " + RetcodeText(w) +
-                                 SecurityHint(w, std::string("allow publish on ") + spec.name +
-                                                     PartitionText(partition)));
+      return Status::Unavailable(
+          std::string("DDS writer on ") + spec.name + ": " + RetcodeText(w) +
+          SecurityHint(w, std::string("allow publish on ") + spec.name + PartitionText(partition)));
     }
     writers[partition] = w;
     *out = w;

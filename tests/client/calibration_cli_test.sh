@@ -7,11 +7,7 @@
 set -u
 perch=$1
 src=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fails=0
-fail() { echo "FAIL $*"; fails=$((fails+1)); }
-ok() { echo "ok   $*"; }
+. "$(dirname "$0")/cli_testlib.sh"
 
 # --- perch effects ---------------------------------------------------------------------
 "$perch" effects --json >"$tmp/effects.json" || fail "effects --json"
@@ -128,5 +124,4 @@ assert max(x["normal_velocity"] for x in s) > 1.2 and s[0]["total_variation"] > 
 PY
 grep -q "Trials that would separate the two" "$tmp/slow/report.md" || fail "report lacks separating trials"
 
-[ $fails = 0 ] && echo "calibration cli: all ok" || echo "calibration cli: $fails failures"
-exit $fails
+finish "calibration cli"

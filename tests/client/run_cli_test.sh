@@ -7,11 +7,7 @@
 set -u
 perch=$1
 src=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fails=0
-fail() { echo "FAIL $*"; fails=$((fails+1)); }
-ok() { echo "ok   $*"; }
+. "$(dirname "$0")/cli_testlib.sh"
 
 # A smaller copy of the main job's sweep (same model, uncertainty and scatter).
 cat >"$tmp/small.yaml" <<YAML
@@ -179,4 +175,4 @@ assert two["new_max_perch_vn"] > two["base_max_perch_vn"]
 PY
 for v in fig11-2x-normal-damping; do [ -s "$tmp/cmp-$v/compare.png" ] || fail "compare.png"; done
 
-[ "$fails" = 0 ] && echo "all passed" || { echo "$fails failed"; exit 1; }
+finish "run cli"

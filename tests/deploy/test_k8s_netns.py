@@ -9,7 +9,6 @@ Deployment runs them, before the coordinator exists; a client beside the coordin
 
 import os
 import shutil
-import subprocess
 
 from deploylib import DEPLOY, harness
 from harness import check, identical
@@ -24,10 +23,6 @@ tangential_velocity: {min: 0.0, max: 0.8, count: 5}
 """
 
 
-def ip(*args):
-    subprocess.run(["ip"] + list(args), check=True, capture_output=True)
-
-
 def test(c):
     docs = k8slib.load()
     objs = docs["objects"]
@@ -37,61 +32,47 @@ def test(c):
     cfg_c = c.write_sweep("coordinator.xml", k8slib.one(objs, "ConfigMap", "perch-cyclonedds-coordinator")["data"]["cyclonedds.xml"])
     cfg_w = c.write_sweep("worker.xml", k8slib.one(objs, "ConfigMap", "perch-cyclonedds-worker")["data"]["cyclonedds.xml"])
 
-    tag = str(os.getpid() % 10000)
-    na, nb = f"perch-k8c{tag}", f"perch-k8w{tag}"
-    va, vb = f"pkc{tag}", f"pkw{tag}"
-    sub = 150 + (os.getpid() % 100)
-    addr_a, addr_b = f"10.{sub}.8.1", f"10.{sub}.8.2"
+    hosts = harness.TwoHosts(("perch-k8c", "perch-k8w"), ("pkc", "pkw"), 150, 8)
+    na, nb, addr_a = hosts.na, hosts.nb, hosts.addr_a
     etc_b = f"/etc/netns/{nb}"
-    try:
-        ip("netns", "add", na)
-        ip("netns", "add", nb)
-        ip("link", "add", va, "type", "veth", "peer", "name", vb)
-        ip("link", "set", va, "netns", na)
-        ip("link", "set", vb, "netns", nb)
-        ip("-n", na, "addr", "add", f"{addr_a}/24", "dev", va)
-        ip("-n", nb, "addr", "add", f"{addr_b}/24", "dev", vb)
-        for ns, dev in ((na, va), (nb, vb)):
-            ip("-n", ns, "link", "set", "lo", "up")
-            ip("-n", ns, "link", "set", dev, "up")
-        os.makedirs(etc_b, exist_ok=True)
-        with open(f"{etc_b}/hosts", "w") as f:  # `ip netns exec` mounts it over /etc/hosts
-            f.write(f"127.0.0.1 localhost\n{addr_a} {svc}\n")
-
-        # Workers first, as a Deployment may start them: the entrypoint waits for the name.
-        env = dict(c.env)
-        env.update({k: v for k, v in wenv.items() if v is not None})
-        env.update({"PERCH_DDS_CONFIG": cfg_w, "PERCH_DDS_DOMAIN": str(c.domain), "PERCH_BIN_DIR": c.bin,
-                    "PERCH_THREADS": "1", "PERCH_RUN_DIR": os.path.join(c.tmp, "w-run")})
-        for i in (1, 2):
-            env["PERCH_WORKER_NAME"] = f"pod-w{i}"
-            p = harness.Proc(f"w{i}", [ENTRY], os.path.join(c.tmp, f"w{i}.log"), env, netns=nb)
-            c.procs.append(p)
-        c.start_coordinator(netns=na, config=cfg_c)
-        c.wait_workers(2, netns=na, timeout=60)
-        r = c.perch("workers", netns=na, config=cfg_c)
-        check("pod-w1" in r.stdout and "pod-w2" in r.stdout, r.stdout)
-        print(f"ok   workers naming only '{svc}' found a coordinator that lists no workers")
-
-        sweep = c.write_sweep("sweep.yaml", SWEEP)
-        sid = c.submit(sweep, netns=na, config=cfg_c)
-        w = c.watch(sid, netns=na, config=cfg_c)
-        check(w.returncode == 0, f"watch: {w.returncode} {w.stderr}")
-        dist = c.envelope(sid, os.path.join(c.tmp, "dist"), netns=na, config=cfg_c)
-        emb = c.run_embedded(sweep, os.path.join(c.tmp, "emb"))
-        check(identical(f"{dist}/envelope.csv", f"{emb}/envelope.csv"), "envelope differs from perch run")
-        workers = {row[0] for row in c.db_query("SELECT DISTINCT worker_id FROM results WHERE sweep_id = ?", sid)}
-        check(len(workers) == 2, f"results came from {len(workers)} workers, not both pods")
-        print("ok   sweep across the two 'pods' with the ConfigMap configs: envelope identical to perch run")
-    finally:
-        c.stop_all()
-        for ns in (na, nb):
-            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
-        shutil.rmtree(etc_b, ignore_errors=True)
+    with hosts:
         try:
-            os.rmdir("/etc/netns")  # only if this test created it and nothing else is there
-        except OSError:
-            pass
+            os.makedirs(etc_b, exist_ok=True)
+            with open(f"{etc_b}/hosts", "w") as f:  # `ip netns exec` mounts it over /etc/hosts
+                f.write(f"127.0.0.1 localhost\n{addr_a} {svc}\n")
+
+            # Workers first, as a Deployment may start them: the entrypoint waits for the name.
+            env = dict(c.env)
+            env.update({k: v for k, v in wenv.items() if v is not None})
+            env.update({"PERCH_DDS_CONFIG": cfg_w, "PERCH_DDS_DOMAIN": str(c.domain), "PERCH_BIN_DIR": c.bin,
+                        "PERCH_THREADS": "1", "PERCH_RUN_DIR": os.path.join(c.tmp, "w-run")})
+            for i in (1, 2):
+                env["PERCH_WORKER_NAME"] = f"pod-w{i}"
+                p = harness.Proc(f"w{i}", [ENTRY], os.path.join(c.tmp, f"w{i}.log"), env, netns=nb)
+                c.procs.append(p)
+            c.start_coordinator(netns=na, config=cfg_c)
+            c.wait_workers(2, netns=na, timeout=60)
+            r = c.perch("workers", netns=na, config=cfg_c)
+            check("pod-w1" in r.stdout and "pod-w2" in r.stdout, r.stdout)
+            print(f"ok   workers naming only '{svc}' found a coordinator that lists no workers")
+
+            sweep = c.write_sweep("sweep.yaml", SWEEP)
+            sid = c.submit(sweep, netns=na, config=cfg_c)
+            w = c.watch(sid, netns=na, config=cfg_c)
+            check(w.returncode == 0, f"watch: {w.returncode} {w.stderr}")
+            dist = c.envelope(sid, os.path.join(c.tmp, "dist"), netns=na, config=cfg_c)
+            emb = c.run_embedded(sweep, os.path.join(c.tmp, "emb"))
+            check(identical(f"{dist}/envelope.csv", f"{emb}/envelope.csv"), "envelope differs from perch run")
+            workers = {row[0] for row in c.db_query("SELECT DISTINCT worker_id FROM results WHERE sweep_id = ?", sid)}
+            check(len(workers) == 2, f"results came from {len(workers)} workers, not both pods")
+            print("ok   sweep across the two 'pods' with the ConfigMap configs: envelope identical to perch run")
+        finally:
+            c.stop_all()
+            shutil.rmtree(etc_b, ignore_errors=True)
+            try:
+                os.rmdir("/etc/netns")  # only if this test created it and nothing else is there
+            except OSError:
+                pass
 
 
 if __name__ == "__main__":

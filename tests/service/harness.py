@@ -206,6 +206,48 @@ class Cluster:
         return path
 
 
+class TwoHosts:
+    """Two network namespaces joined by a veth pair, with addresses of the test's own
+    (10.<subnet + pid % 100>.<third>.1 and .2): nothing reaches the real interface.
+    `with TwoHosts(...) as h:` creates them (h.na, h.nb, h.va, h.vb, h.addr_a, h.addr_b)
+    and deletes both namespaces (and so the veth) on the way out; stop the processes
+    running in them first."""
+
+    def __init__(self, names, veths, subnet, third):
+        tag = str(os.getpid() % 10000)
+        self.na, self.nb = (n + tag for n in names)
+        self.va, self.vb = (v + tag for v in veths)
+        sub = subnet + (os.getpid() % 100)
+        self.addr_a, self.addr_b = f"10.{sub}.{third}.1", f"10.{sub}.{third}.2"
+
+    @staticmethod
+    def ip(*args):
+        subprocess.run(["ip"] + list(args), check=True, capture_output=True)
+
+    def __enter__(self):
+        try:
+            ip = self.ip
+            ip("netns", "add", self.na)
+            ip("netns", "add", self.nb)
+            ip("link", "add", self.va, "type", "veth", "peer", "name", self.vb)
+            ip("link", "set", self.va, "netns", self.na)
+            ip("link", "set", self.vb, "netns", self.nb)
+            ip("-n", self.na, "addr", "add", f"{self.addr_a}/24", "dev", self.va)
+            ip("-n", self.nb, "addr", "add", f"{self.addr_b}/24", "dev", self.vb)
+            for ns, dev in ((self.na, self.va), (self.nb, self.vb)):
+                ip("-n", ns, "link", "set", "lo", "up")
+                ip("-n", ns, "link", "set", dev, "up")
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, *exc):
+        for ns in (self.na, self.nb):
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+        return False
+
+
 def identical(a, b):
     with open(a, "rb") as f, open(b, "rb") as g:
         return f.read() == g.read()

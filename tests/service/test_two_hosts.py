@@ -5,10 +5,9 @@ The sweep completes; the link is then cut for 3 s mid-sweep and restored, and th
 still completes with the envelope of `perch run`."""
 
 import os
-import subprocess
 import time
 
-from harness import check, identical, cells_exact, main
+from harness import TwoHosts, check, identical, cells_exact, main
 
 SWEEP = """extends: $SRC/client/examples/vertical-wall.yaml
 name: two-hosts
@@ -32,63 +31,49 @@ CONFIG = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def ip(*args):
-    subprocess.run(["ip"] + list(args), check=True, capture_output=True)
-
-
 def test(c):
-    tag = str(os.getpid() % 10000)
-    na, nb = f"perch-a{tag}", f"perch-b{tag}"
-    va, vb = f"pva{tag}", f"pvb{tag}"
-    sub = 77 + (os.getpid() % 100)
-    addr_a, addr_b = f"10.{sub}.0.1", f"10.{sub}.0.2"
-    try:
-        ip("netns", "add", na)
-        ip("netns", "add", nb)
-        ip("link", "add", va, "type", "veth", "peer", "name", vb)
-        ip("link", "set", va, "netns", na)
-        ip("link", "set", vb, "netns", nb)
-        ip("-n", na, "addr", "add", f"{addr_a}/24", "dev", va)
-        ip("-n", nb, "addr", "add", f"{addr_b}/24", "dev", vb)
-        for ns, dev in ((na, va), (nb, vb)):
-            ip("-n", ns, "link", "set", "lo", "up")
-            ip("-n", ns, "link", "set", dev, "up")
-        cfg_a = c.write_sweep("cyclone-a.xml", CONFIG.format(dev=va, a=addr_a, b=addr_b))
-        cfg_b = c.write_sweep("cyclone-b.xml", CONFIG.format(dev=vb, a=addr_a, b=addr_b))
+    with TwoHosts(("perch-a", "perch-b"), ("pva", "pvb"), 77, 0) as h:
+        try:
+            run(c, h)
+        finally:
+            c.stop_all()
 
-        c.start_coordinator(netns=na, config=cfg_a)
-        c.start_worker("w1", netns=nb, config=cfg_b)
-        c.start_worker("w2", netns=nb, config=cfg_b)
-        c.wait_workers(2, netns=na)
-        sweep = c.write_sweep("sweep.yaml", SWEEP)
-        emb = c.run_embedded(sweep, os.path.join(c.tmp, "emb"))
 
-        first = c.submit(sweep, netns=na, config=cfg_a)
-        w = c.watch(first, netns=na, config=cfg_a)
-        check(w.returncode == 0, f"watch: {w.returncode} {w.stderr}")
-        dist = c.envelope(first, os.path.join(c.tmp, "d1"), netns=na, config=cfg_a)
-        check(identical(f"{dist}/envelope.csv", f"{emb}/envelope.csv"), "envelope differs (no cut)")
-        print("ok   sweep across two namespaces: envelope identical to perch run")
+def run(c, h):
+    na, nb, va, vb, addr_a, addr_b = h.na, h.nb, h.va, h.vb, h.addr_a, h.addr_b
+    ip = h.ip
+    cfg_a = c.write_sweep("cyclone-a.xml", CONFIG.format(dev=va, a=addr_a, b=addr_b))
+    cfg_b = c.write_sweep("cyclone-b.xml", CONFIG.format(dev=vb, a=addr_a, b=addr_b))
 
-        second = c.submit(sweep, netns=na, config=cfg_a)
-        c.wait_until("progress", lambda: c.metrics(na)["perch_jobs_completed_total"] >= 189 + 30, 60)
-        ip("-n", na, "link", "set", va, "down")
-        time.sleep(3)
-        alive = c.metrics(na)["perch_workers_alive"]
-        ip("-n", na, "link", "set", va, "up")
-        check(alive == 0, f"{alive} workers still alive with the link cut")
-        w = c.watch(second, netns=na, config=cfg_a)
-        check(w.returncode == 0, f"watch after the cut: {w.returncode} {w.stderr}")
-        dist = c.envelope(second, os.path.join(c.tmp, "d2"), netns=na, config=cfg_a)
-        check(identical(f"{dist}/envelope.csv", f"{emb}/envelope.csv"), "envelope differs after the cut")
-        check(cells_exact(f"{dist}/envelope.json", 200), "per-cell n is not exact")
-        m = c.metrics(na)
-        print(f"ok   link cut for 3 s mid-sweep: completed, identical envelope; "
-              f"{int(m['perch_jobs_reissued_total'])} jobs re-issued")
-    finally:
-        c.stop_all()
-        for ns in (na, nb):
-            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+    c.start_coordinator(netns=na, config=cfg_a)
+    c.start_worker("w1", netns=nb, config=cfg_b)
+    c.start_worker("w2", netns=nb, config=cfg_b)
+    c.wait_workers(2, netns=na)
+    sweep = c.write_sweep("sweep.yaml", SWEEP)
+    emb = c.run_embedded(sweep, os.path.join(c.tmp, "emb"))
+
+    first = c.submit(sweep, netns=na, config=cfg_a)
+    w = c.watch(first, netns=na, config=cfg_a)
+    check(w.returncode == 0, f"watch: {w.returncode} {w.stderr}")
+    dist = c.envelope(first, os.path.join(c.tmp, "d1"), netns=na, config=cfg_a)
+    check(identical(f"{dist}/envelope.csv", f"{emb}/envelope.csv"), "envelope differs (no cut)")
+    print("ok   sweep across two namespaces: envelope identical to perch run")
+
+    second = c.submit(sweep, netns=na, config=cfg_a)
+    c.wait_until("progress", lambda: c.metrics(na)["perch_jobs_completed_total"] >= 189 + 30, 60)
+    ip("-n", na, "link", "set", va, "down")
+    time.sleep(3)
+    alive = c.metrics(na)["perch_workers_alive"]
+    ip("-n", na, "link", "set", va, "up")
+    check(alive == 0, f"{alive} workers still alive with the link cut")
+    w = c.watch(second, netns=na, config=cfg_a)
+    check(w.returncode == 0, f"watch after the cut: {w.returncode} {w.stderr}")
+    dist = c.envelope(second, os.path.join(c.tmp, "d2"), netns=na, config=cfg_a)
+    check(identical(f"{dist}/envelope.csv", f"{emb}/envelope.csv"), "envelope differs after the cut")
+    check(cells_exact(f"{dist}/envelope.json", 200), "per-cell n is not exact")
+    m = c.metrics(na)
+    print(f"ok   link cut for 3 s mid-sweep: completed, identical envelope; "
+          f"{int(m['perch_jobs_reissued_total'])} jobs re-issued")
 
 
 if __name__ == "__main__":

@@ -183,6 +183,22 @@ const FieldDescriptor* EffectField(std::string_view name) {
   return nullptr;
 }
 
+Status UnknownEffect(std::string_view name) {
+  std::string known;
+  for (const Effect* e : kRegistry) known += (known.empty() ? "" : ", ") + std::string(e->name());
+  return Status::InvalidArgument("unknown effect '" + std::string(name) + "' (known: " + known +
+                                 "; `perch effects` lists them)");
+}
+
+Status EnableEffect(std::string_view name, perch::v1::Model* model) {
+  const FieldDescriptor* field = EffectField(name);
+  if (field == nullptr) return UnknownEffect(name);
+  perch::v1::Effects* effects = model->mutable_effects();
+  auto* fx = effects->GetReflection()->MutableMessage(effects, field);
+  fx->GetReflection()->SetBool(fx, fx->GetDescriptor()->FindFieldByName("enabled"), true);
+  return Status::Ok();
+}
+
 bool Effect::Configure(const perch::v1::Effects& effects, ActiveEffect* active) const {
   const FieldDescriptor* field = EffectField(name());
   if (field == nullptr) throw std::logic_error("effect without a message: " + std::string(name()));

@@ -19,7 +19,9 @@
 #include <array>
 #include <string_view>
 
+#include "common/util/status.h"
 #include "perch/v1/effects.pb.h"
+#include "perch/v1/model.pb.h"
 #include "worker/model/state.h"
 
 namespace perch::model {
@@ -115,5 +117,11 @@ EffectSet ConfigureEffects(const perch::v1::Effects& effects);
 
 /// The Effects message field of an effect (by its name), or nullptr.
 const google::protobuf::FieldDescriptor* EffectField(std::string_view name);
+
+/// Switches on the effect called `name` in `model` (its parameters keep their values).
+/// Unknown names get UnknownEffect().
+Status EnableEffect(std::string_view name, perch::v1::Model* model);
+/// InvalidArgument for an unknown effect name, listing the known ones.
+Status UnknownEffect(std::string_view name);
 
 }  // namespace perch::model

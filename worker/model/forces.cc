@@ -41,8 +41,8 @@ void ComputeKinematics(const CompiledModel& m, const State& st, Kinematics* k) {
   }
 }
 
-void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& modes,
-                   const State& st, const Kinematics& k, ForceBreakdown* f) {
+void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& modes, const State& st,
+                   const Kinematics& k, ForceBreakdown* f) {
   f->gravity = m.mass * gravity;
 
   // Engagement spring F_C, acting on M along the normal while the truss collapses.

@@ -41,9 +41,9 @@ void ComputeKinematics(const CompiledModel& m, const State& state, Kinematics* k
 /// zero unless the hunt_crossley effect is on.
 inline double FoamNormalForce(const CompiledModel& m, const Kinematics& kin, int i) {
   const double d = kin.foam_delta[i];
-  return m.foam_stiffness * d +
-         m.foam_normal_damping * (1.0 + m.foam_damping_gain * std::max(d, 0.0)) *
-             kin.foam_delta_rate[i];
+  return m.foam_stiffness * d + m.foam_normal_damping *
+                                    (1.0 + m.foam_damping_gain * std::max(d, 0.0)) *
+                                    kin.foam_delta_rate[i];
 }
 /// Normal force the wall would exert on the collapsed mechanism if in contact, N.
 inline double WallNormalForce(const CompiledModel& m, const Kinematics& kin) {

@@ -18,9 +18,7 @@ using sim::Outcome;
 
 perch::v1::Model WithEffect(const std::string& name) {
   perch::v1::Model m = PaperModel();
-  auto* effects = m.mutable_effects();
-  auto* fx = effects->GetReflection()->MutableMessage(effects, EffectField(name));
-  fx->GetReflection()->SetBool(fx, fx->GetDescriptor()->FindFieldByName("enabled"), true);
+  EXPECT_TRUE(EnableEffect(name, &m).ok()) << name;
   return m;  // parameters at the schema's typical values (PaperModel() fills them)
 }
 
