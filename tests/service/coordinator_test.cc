@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <thread>
 
 #include "client/sweep/sweep_loader.h"
@@ -14,7 +15,11 @@
 namespace perch::service {
 namespace {
 
-constexpr uint32_t kDomain = 46;
+// $PERCH_TEST_DOMAIN_OFFSET shifts it, as for the Python harness (two checkouts at once).
+const uint32_t kDomain = 46 + static_cast<uint32_t>(std::atoi(
+                                  std::getenv("PERCH_TEST_DOMAIN_OFFSET")
+                                      ? std::getenv("PERCH_TEST_DOMAIN_OFFSET")
+                                      : "0"));
 
 std::unique_ptr<Bus> CoordinatorBus() {
   BusOptions o;

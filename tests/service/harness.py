@@ -72,13 +72,24 @@ class Proc:
             return ""
 
 
+def domain_offset():
+    """The shift of $PERCH_TEST_DOMAIN_OFFSET (see Cluster)."""
+    return int(os.environ.get("PERCH_TEST_DOMAIN_OFFSET", "0"))
+
+
 class Cluster:
-    """Processes of one test. `domain` must be unique among tests that may run at once."""
+    """Processes of one test. `domain` must be unique among tests that may run at once.
+    $PERCH_TEST_DOMAIN_OFFSET (default 0) shifts every test's domain and metrics port, so
+    two checkouts can run their suites on one machine at once (domains stay below 232)."""
 
     def __init__(self, name, domain, metrics_port=None):
         self.name = name
         self.bin = os.environ["PERCH_BIN"]
         self.src = os.environ["PERCH_SRC"]
+        offset = domain_offset()
+        domain += offset
+        if metrics_port:
+            metrics_port += offset
         self.domain = domain
         self.metrics_port = metrics_port or (19000 + domain)
         self.tmp = tempfile.mkdtemp(prefix=f"perch-{name}-")
