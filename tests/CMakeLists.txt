@@ -64,3 +64,4 @@ perch_test(coordinator_test SOURCES service/coordinator_test.cc
 
 add_subdirectory(deploy)
 add_subdirectory(security)
+add_subdirectory(twin)

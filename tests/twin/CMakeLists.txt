@@ -1,0 +1,11 @@
+# perch-twin: an independent implementation of the paper's model (TWIN.md). It links none of
+# Perch's model, simulator, runner or calibration libraries: only yaml-cpp, CLI11 and
+# Random123 (header-only), and is built as C++17.
+add_library(perch_twin_lib STATIC model.cc simulate.cc effects.cc campaign.cc)
+target_include_directories(perch_twin_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${R123_INCLUDE_DIR})
+target_link_libraries(perch_twin_lib PUBLIC yaml-cpp)
+set_target_properties(perch_twin_lib PROPERTIES CXX_STANDARD 17)
+
+add_executable(perch-twin main.cc)
+target_link_libraries(perch-twin PRIVATE perch_twin_lib CLI11::CLI11)
+set_target_properties(perch-twin PROPERTIES CXX_STANDARD 17)
