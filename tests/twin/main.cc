@@ -131,6 +131,8 @@ int main(int argc, char** argv) {
   });
   sim->add_option("--seed", seed, "seed of the spine draw (spine_engagement)");
   sim->add_flag("--json", json, "print JSON");
+  std::string trace_path;
+  sim->add_option("--trace", trace_path, "write the trajectory (every step) to this CSV");
   mo.Add(sim);
 
   // --- scan ---
@@ -197,7 +199,24 @@ int main(int argc, char** argv) {
     if (sim->parsed()) {
       if (!(sc.vn > 0 && sc.vn < 50)) return BadInput("--vn must be in (0, 50) m/s (towards the surface)");
       if (!std::isfinite(sc.vt) || std::fabs(sc.vt) > 50) return BadInput("--vt must be in [-50, 50] m/s");
-      const twin::Result r = twin::Simulate(p, sc);
+      std::ofstream trace;
+      twin::Observer observer = [&](double t, const twin::State& y, const twin::Mode& m,
+                                    const twin::Eval& e) {
+        trace << t << "," << y[0] << "," << y[1] << "," << y[2] << "," << y[3] << "," << y[4]
+              << "," << y[5] << "," << e.xm << "," << e.ym << "," << e.foam_d[0] << ","
+              << e.foam_d[1] << "," << (m.foam_on[0] ? e.foam_fy[0] : 0) << ","
+              << (m.foam_on[1] ? e.foam_fy[1] : 0) << "," << (m.wall_on ? e.wall_fn : 0) << ","
+              << e.pad_shear << "," << e.pad_normal << "," << e.pad_fraction << ","
+              << (m.latched ? "latched" : m.tip_on ? "collapsing" : "approach") << "\n";
+      };
+      if (!trace_path.empty()) {
+        trace.open(trace_path);
+        if (!trace) return BadInput("--trace '" + trace_path + "': cannot write");
+        trace << "time_s,x_m,y_m,theta_rad,vx_m_s,vy_m_s,omega_rad_s,x_mech_m,y_mech_m,"
+                 "foam1_compression_m,foam2_compression_m,foam1_normal_n,foam2_normal_n,"
+                 "wall_normal_n,pad_shear_n,pad_normal_n,load_fraction,phase\n";
+      }
+      const twin::Result r = twin::Simulate(p, sc, trace_path.empty() ? nullptr : &observer);
       if (json) {
         std::cout << "{\"outcome\": \"" << twin::OutcomeName(r.outcome) << "\", \"reason\": \""
                   << r.reason << "\", \"latch_time_s\": " << Num(r.latch_time)

@@ -13,6 +13,8 @@ constexpr double kPi = 3.14159265358979323846;
 // Regularisation speed of the Coulomb joint friction (a tanh law): 1 cm/s, far below any
 // collapse speed that latches, so it only smooths the sign change.
 constexpr double kFrictionSpeed = 0.01;
+// Blend speed between the foam's loading and unloading curves (m/s).
+constexpr double kFoamBlendSpeed = 0.02;
 
 double Deg(double rad) { return rad * 180.0 / kPi; }
 
@@ -123,6 +125,9 @@ const std::vector<Key>& Keys() {
       {"twin.wall.restitution", &Params::wall_restitution, nullptr, 0.05, 1},
       {"twin.wall.exponent", &Params::wall_exponent, nullptr, 1, 2},
       {"twin.foam.stiffening", &Params::foam_stiffening, nullptr, 0, 20},
+      {"twin.foam.unload_ratio", &Params::foam_unload_ratio, nullptr, 0, 1},
+      {"twin.foam.bottom_strain", &Params::foam_bottom_strain, nullptr, 0.1, 1},
+      {"twin.foam.bottom_stiffness", &Params::foam_bottom_k, nullptr, 0, 1e6},
       {"twin.limit.size", nullptr, &Gripper::limit_size, 0.05, 10},
       {"twin.solver.dt", &Params::dt, nullptr, 1e-7, 1e-3},
       {"twin.solver.horizon_after_latch", &Params::horizon_after_latch, nullptr, 1e-3, 100},
@@ -233,10 +238,16 @@ Eval Evaluate(const Params& p, const std::array<double, 2>& gravity, const Mode&
     const double eps = d / p.foam_length;
     // Stiffening spring (foam densifies), bottoming out on the rotor guard past 85 % strain;
     // linear (odd) for d < 0, reached only inside a step that a release event cuts.
-    double fs = d > 0 ? p.foam_k * d * (1 + p.foam_stiffening * eps * eps) : p.foam_k * d;
+    // The densification is hysteretic: while the foam unloads only foam_unload_ratio of the
+    // stiffening (and bottoming) force is returned; tanh blends loading and unloading over
+    // 2 cm/s of the attachment point's normal speed.
+    const double loading = 0.5 * (1 + std::tanh(-vqy / kFoamBlendSpeed));
+    const double keep = loading + (1 - loading) * p.foam_unload_ratio;
+    double stiff = d > 0 ? p.foam_stiffening * eps * eps * p.foam_k * d : 0.0;
     if (eps > p.foam_bottom_strain) {
-      fs += p.foam_bottom_k * (d - p.foam_bottom_strain * p.foam_length);
+      stiff += p.foam_bottom_k * (d - p.foam_bottom_strain * p.foam_length);
     }
+    const double fs = p.foam_k * d + keep * stiff;
     double bn = p.foam_b;
     if (p.effects.hunt_crossley) {
       bn *= 1 + p.effects.hunt_crossley_gain * std::max(d, 0.0) / p.foam_length;

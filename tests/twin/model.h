@@ -70,10 +70,11 @@ struct Params {
   double foam_stiffening = 2.5;  ///< spring k d (1 + c (d/L_nf)^2)
   double foam_bottom_strain = 0.85;  ///< strain where the foam bottoms out
   double foam_bottom_k = 5000;       ///< N/m beyond it (the rotor guard)
+  double foam_unload_ratio = 0.3;    ///< share of the stiffening force returned on unloading
   double wall_k = 1e4;          ///< N/m: secant stiffness at wall_ref
   double wall_ref = 0.004;      ///< m
   double wall_exponent = 1.5;
-  double wall_restitution = 0.35;  ///< Flores restitution parameter of the wall element
+  double wall_restitution = 0.37;  ///< Flores restitution parameter of the wall element
   double wall_bx = 20;          ///< N s/m tangential while in contact
   double wall_min_impact = 0.05;  ///< m/s: floor of the impact speed in the damping law
   double rebound_k = 150;       ///< N/m

@@ -76,7 +76,7 @@ const char* OutcomeName(Outcome o) {
   return "solver_error";
 }
 
-Result Simulate(const Params& p, const Scenario& sc) {
+Result Simulate(const Params& p, const Scenario& sc, const Observer* observer) {
   Result r;
   const std::array<double, 2> grav = GravityN(p.gravity, sc.surface_deg);
   const double theta = sc.pitch_deg * kPi / 180.0, c = std::cos(theta), sn = std::sin(theta);
@@ -116,6 +116,7 @@ Result Simulate(const Params& p, const Scenario& sc) {
     }
     t += AdvanceWithEvents<kStateSize, kG>(f, guards, &s, p.dt, kEventTol, &g0, &fired);
     ++r.steps;
+    if (observer) (*observer)(t, s, m, eval(s));
     if (m.latched) {
       const Eval e = eval(s);
       r.peak_pad_load = std::max(r.peak_pad_load, std::hypot(e.pad_shear, e.pad_normal));

@@ -3,6 +3,7 @@
 #ifndef PERCH_TESTS_TWIN_SIMULATE_H_
 #define PERCH_TESTS_TWIN_SIMULATE_H_
 
+#include <functional>
 #include <limits>
 #include <string>
 
@@ -34,8 +35,11 @@ struct Result {
   int events = 0;
 };
 
+/// Called after every accepted step (and event) with the time, state, mode and forces.
+using Observer = std::function<void(double t, const State&, const Mode&, const Eval&)>;
+
 /// Simulates one trajectory with fixed RK4 steps of p.dt and bisection on every event.
-Result Simulate(const Params& p, const Scenario& sc);
+Result Simulate(const Params& p, const Scenario& sc, const Observer* observer = nullptr);
 
 }  // namespace twin
 

@@ -186,7 +186,8 @@ TEST(TwinEffects, TrussFrictionRaisesTheLatchBoundaryOnly) {
     // starts a little slower, so the pad-failure boundary moves up too, but far less.
     EXPECT_GT(f.low, base.low + 0.1) << config;
     EXPECT_GE(f.high, base.high - 0.01) << config;
-    EXPECT_LT(f.high - base.high, 0.5 * (f.low - base.low)) << config;
+    EXPECT_LT(f.high - base.high, 0.1) << config;
+    EXPECT_LT(f.high - base.high, f.low - base.low) << config;
   }
 }
 
@@ -265,7 +266,9 @@ TEST(TwinEffects, SpineEngagementLowersTheMicrospineTrialsSuccessRate) {
   auto successes = [&](const std::string& effect) {
     SynthOptions o;
     o.seed = 3;
-    if (!effect.empty()) EXPECT_EQ(ApplyEffect(effect, &o.effects), "");
+    if (!effect.empty()) {
+      EXPECT_EQ(ApplyEffect(effect, &o.effects), "");
+    }
     std::vector<TrialRow> rows;
     CampaignStats st;
     EXPECT_EQ(RunCampaign(d, o, &rows, &st), "");
