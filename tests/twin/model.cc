@@ -264,9 +264,9 @@ Eval Evaluate(const Params& p, const std::array<double, 2>& gravity, const Mode&
     // --- F_W: Hunt-Crossley wall in the Flores et al. form, F = K delta^n (1 + D delta'/v-),
     // D = 8 (1 - e) / (5 e): no force jump at contact, restitution ~ e for any speed. ---
     const double delta = -e.ym, ddelta = -e.vym;
-    const double el = p.wall_k * p.wall_ref *
-                      std::pow(std::fabs(delta) / p.wall_ref, p.wall_exponent) *
-                      (delta >= 0 ? 1.0 : -1.0);
+    const double r = std::fabs(delta) / p.wall_ref;
+    const double rn = p.wall_exponent == 1.5 ? r * std::sqrt(r) : std::pow(r, p.wall_exponent);
+    const double el = p.wall_k * p.wall_ref * rn * (delta >= 0 ? 1.0 : -1.0);
     const double D = 8 * (1 - p.wall_restitution) / (5 * p.wall_restitution);
     const double vimp = mode.wall_on ? mode.wall_impact : std::max(ddelta, p.wall_min_impact);
     const double fn = el * (1 + D * ddelta / vimp);

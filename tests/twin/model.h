@@ -83,10 +83,10 @@ struct Params {
   Effects effects;
   double spine_fraction = 1;  ///< spine_engagement: fraction of the limit curve engaged
   // Solver.
-  double dt = 5e-5;               ///< s: RK4 step
+  double dt = 1e-4;               ///< s: RK4 step (twin_test: outcomes unchanged at dt / 2)
   double clearance = 2e-4;        ///< m: lowest point above the surface at t = 0
   double max_time_to_latch = 0.5; ///< s
-  double horizon_after_latch = 0.35;  ///< s
+  double horizon_after_latch = 0.25;  ///< s (twin_test: unchanged at 4x)
 };
 
 /// Gripper presets: "dry-adhesive" (default) and "microspine". Returns false if unknown.

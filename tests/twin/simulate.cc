@@ -15,8 +15,10 @@
 //
 // Closing a contact only when it would push with 1 mN, and opening it when its force falls to
 // zero, is the unilateral contact without chatter. Success: nothing failed within
-// horizon_after_latch of the latch (the first rebound peaks ~40 ms after it; the horizon
-// covers two rebound-spring periods, 2 pi sqrt(m / k_r) = 0.18 s).
+// horizon_after_latch (0.25 s) of the latch. The first rebound peaks 30-50 ms after it; the
+// horizon covers more than a rebound-spring period, 2 pi sqrt(m / k_r) = 0.18 s, so the
+// tangential swing under gravity peaks inside it too (twin_test: a 4x horizon changes no
+// outcome on a grid of the three configurations).
 #include "simulate.h"
 
 #include <cmath>
@@ -94,7 +96,16 @@ Result Simulate(const Params& p, const Scenario& sc, const Observer* observer) {
   Mode m;
   auto eval = [&](const State& y) { return Evaluate(p, grav, m, y); };
   auto f = [&](const State& y) { return eval(y).deriv; };
-  auto guards = [&](const State& y, std::array<double, kG>* g) { Guards(p, m, eval(y), y, g); };
+  // The guards evaluate the forces at a step's end; the last one is kept so the step's
+  // bookkeeping below does not evaluate them again.
+  Eval last;
+  State last_state{};
+  auto guards = [&](const State& y, std::array<double, kG>* g) {
+    last = eval(y);
+    last_state = y;
+    Guards(p, m, last, y, g);
+  };
+  auto at = [&](const State& y) { return y == last_state ? last : eval(y); };
 
   const double jam_ratio =
       1.0 / std::tan((p.gripper.truss_angle_deg * kPi / 180.0) + std::atan(p.gripper.stop_friction));
@@ -116,9 +127,10 @@ Result Simulate(const Params& p, const Scenario& sc, const Observer* observer) {
     }
     t += AdvanceWithEvents<kStateSize, kG>(f, guards, &s, p.dt, kEventTol, &g0, &fired);
     ++r.steps;
-    if (observer) (*observer)(t, s, m, eval(s));
+    const Eval here = at(s);
+    if (observer) (*observer)(t, s, m, here);
     if (m.latched) {
-      const Eval e = eval(s);
+      const Eval& e = here;
       r.peak_pad_load = std::max(r.peak_pad_load, std::hypot(e.pad_shear, e.pad_normal));
       r.peak_pad_normal = std::max(r.peak_pad_normal, e.pad_normal);
       r.peak_load_fraction = std::max(r.peak_load_fraction, e.pad_fraction);
@@ -127,7 +139,7 @@ Result Simulate(const Params& p, const Scenario& sc, const Observer* observer) {
     for (bool b : fired) any = any || b;
     if (!any) continue;
     if (++r.events > kMaxEvents) return finish(Outcome::kSolverError, "too many events");
-    const Eval e = eval(s);
+    const Eval& e = here;
     // Terminal events first, in order of physical precedence.
     if (fired[kPad]) return finish(Outcome::kPadFailure, "pad load reached the limit curve");
     if (fired[kSlip]) return finish(Outcome::kSlip, "pads dragged further than max_travel");
