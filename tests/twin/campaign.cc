@@ -33,12 +33,13 @@ bool ToDouble(const YAML::Node& n, double* v) {
   return std::isfinite(*v);
 }
 
-// One model setting "key = text" (design `set`, or a flattened model_file key).
+}  // namespace
+
 std::string ApplySetting(const std::string& key, const std::string& text, Params* p) {
   if (key == "gripper.preset") {
-    return GripperPreset(text, &p->gripper) ? ""
-                                            : "unknown gripper preset '" + text +
-                                                  "' (dry-adhesive or microspine)";
+    return GripperPreset(text, &p->gripper)
+               ? ""
+               : "unknown gripper preset '" + text + "' (dry-adhesive or microspine)";
   }
   const std::string suffix = ".enabled";
   if (key.rfind("effects.", 0) == 0 && key.size() > suffix.size() &&
@@ -71,13 +72,16 @@ std::string ApplySetting(const std::string& key, const std::string& text, Params
   return SetParam(key, v, p);
 }
 
+namespace {
+
 void Flatten(const YAML::Node& n, const std::string& prefix,
              std::vector<std::pair<std::string, YAML::Node>>* out) {
   if (n.IsMap()) {
     for (const auto& kv : n) {
-      Flatten(kv.second, prefix.empty() ? kv.first.as<std::string>()
-                                        : prefix + "." + kv.first.as<std::string>(),
-              out);
+      Flatten(
+          kv.second,
+          prefix.empty() ? kv.first.as<std::string>() : prefix + "." + kv.first.as<std::string>(),
+          out);
     }
   } else {
     out->push_back({prefix, n});
@@ -86,7 +90,8 @@ void Flatten(const YAML::Node& n, const std::string& prefix,
 
 std::string ReadAxis(const std::string& path, const YAML::Node& n, const std::string& what,
                      std::vector<double>* values) {
-  if (!n || !n.IsMap()) return Where(path, n) + ": " + what + " must be {min, max, count} or {values: [...]}";
+  if (!n || !n.IsMap())
+    return Where(path, n) + ": " + what + " must be {min, max, count} or {values: [...]}";
   for (const auto& kv : n) {
     const std::string k = kv.first.as<std::string>();
     if (k != "min" && k != "max" && k != "count" && k != "values") {
@@ -164,13 +169,15 @@ std::string LoadDesign(const std::string& path, Design* d) {
       }
     } else if (k == "sensor_noise") {
       double x;  // traces only: the twin writes none, but the value must still be valid
-      if (!ToDouble(v, &x) || x < 0 || x > 10) return Where(path, v) + ": sensor_noise must be in [0, 10] N";
+      if (!ToDouble(v, &x) || x < 0 || x > 10)
+        return Where(path, v) + ": sensor_noise must be in [0, 10] N";
     } else if (k == "set") {
       if (!v.IsSequence()) return Where(path, v) + ": set must be a list of \"key=value\"";
       for (const auto& s : v) {
         const std::string text = s.as<std::string>();
         const auto eq = text.find('=');
-        if (eq == std::string::npos) return Where(path, s) + ": set entry '" + text + "' is not key=value";
+        if (eq == std::string::npos)
+          return Where(path, s) + ": set entry '" + text + "' is not key=value";
         const std::string err = ApplySetting(text.substr(0, eq), text.substr(eq + 1), &probe);
         if (!err.empty()) return Where(path, s) + ": " + err;
         d->set.push_back({text.substr(0, eq), text.substr(eq + 1)});
@@ -191,7 +198,8 @@ std::string LoadDesign(const std::string& path, Design* d) {
         d->set.push_back({key, node.as<std::string>()});
       }
     } else if (k == "configurations") {
-      if (!v.IsSequence() || v.size() == 0) return Where(path, v) + ": configurations must be a non-empty list";
+      if (!v.IsSequence() || v.size() == 0)
+        return Where(path, v) + ": configurations must be a non-empty list";
       for (const auto& c : v) {
         if (!c.IsMap()) return Where(path, c) + ": a configuration is a map with name and axes";
         DesignConfiguration dc;
@@ -201,7 +209,8 @@ std::string LoadDesign(const std::string& path, Design* d) {
           if (ck == "name") {
             dc.name = ckv.second.as<std::string>();
           } else if (ck == "surface_angle") {
-            if (!ToDouble(ckv.second, &dc.surface_deg) || dc.surface_deg < 0 || dc.surface_deg > 180) {
+            if (!ToDouble(ckv.second, &dc.surface_deg) || dc.surface_deg < 0 ||
+                dc.surface_deg > 180) {
               return Where(path, ckv.second) + ": surface_angle must be in [0, 180] deg";
             }
             has_angle = true;
@@ -237,10 +246,12 @@ std::string LoadDesign(const std::string& path, Design* d) {
           return Where(path, c) + ": configuration '" + dc.name +
                  "' is not built in (vertical, vertical-20deg, inverted): give surface_angle";
         }
-        if (dc.vn.empty()) return Where(path, c) + ": configuration '" + dc.name + "' needs normal_velocity";
+        if (dc.vn.empty())
+          return Where(path, c) + ": configuration '" + dc.name + "' needs normal_velocity";
         if (dc.vt.empty()) dc.vt = {0.0};
         for (double x : dc.vn) {
-          if (x <= 0) return Where(path, c) + ": normal velocities must be > 0 (towards the surface)";
+          if (x <= 0)
+            return Where(path, c) + ": normal velocities must be > 0 (towards the surface)";
         }
         d->configurations.push_back(dc);
       }
@@ -319,6 +330,10 @@ std::string RunCampaign(const Design& design, const SynthOptions& o, std::vector
       const std::string err = ApplySetting(key, text, &p);
       if (!err.empty()) return err;
     }
+    for (const auto& [key, text] : o.set) {
+      const std::string err = ApplySetting(key, text, &p);
+      if (!err.empty()) return "--set " + key + "=" + text + ": " + err;
+    }
     for (const EffectParam& e : EffectLibrary()) {
       if (o.effects.*(e.enabled)) {
         p.effects.*(e.enabled) = true;
@@ -340,9 +355,8 @@ std::string RunCampaign(const Design& design, const SynthOptions& o, std::vector
             Rng spines(o.seed, Stream::kSpines, index);
             double u[12];
             for (double& x : u) x = spines.Uniform();
-            trial.spine_fraction = DrawSpines(p.gripper.slide,
-                                              p.effects.spine_engagement_engage_length, u)
-                                       .Fraction();
+            trial.spine_fraction =
+                DrawSpines(p.gripper.slide, p.effects.spine_engagement_engage_length, u).Fraction();
           }
           const Result r = Simulate(trial, sc);
           ++stats->simulated;
@@ -391,9 +405,8 @@ void WriteTrials(const std::vector<TrialRow>& rows, const std::string& comment, 
     return std::string(buf);
   };
   for (const TrialRow& r : rows) {
-    out << r.trial << "," << r.configuration << "," << num(r.surface_deg) << ","
-        << num(r.pitch_deg) << "," << r.gripper << "," << num(r.vn) << "," << num(r.vt) << ","
-        << r.outcome << ",\n";
+    out << r.trial << "," << r.configuration << "," << num(r.surface_deg) << "," << num(r.pitch_deg)
+        << "," << r.gripper << "," << num(r.vn) << "," << num(r.vt) << "," << r.outcome << ",\n";
   }
 }
 

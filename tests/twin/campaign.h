@@ -17,7 +17,7 @@ namespace twin {
 struct DesignConfiguration {
   std::string name;
   double surface_deg = 90, pitch_deg = 0;
-  std::string gripper;  ///< preset; "" = the design model's (dry-adhesive unless set)
+  std::string gripper;         ///< preset; "" = the design model's (dry-adhesive unless set)
   std::vector<double> vn, vt;  ///< commanded values (the axes' product)
 };
 
@@ -31,6 +31,11 @@ struct Design {
   std::vector<DesignConfiguration> configurations;
 };
 
+/// Applies one model setting "key=text" (a design's `set`, a model_file key, `synth --set`):
+/// a numeric parameter (SetParam), gripper.preset, or effects.NAME.enabled=true|false.
+/// Returns "" or an error naming the key and the fix.
+std::string ApplySetting(const std::string& key, const std::string& text, Params* p);
+
 /// Reads a design file; returns "" or "FILE:LINE: what is wrong (fix)".
 std::string LoadDesign(const std::string& path, Design* design);
 
@@ -38,19 +43,22 @@ std::string LoadDesign(const std::string& path, Design* design);
 struct SynthOptions {
   uint64_t seed = 1;
   Effects effects;
-  double lapse = -1;          ///< < 0: the design's
-  double scatter_scale = 1;   ///< true scatter = scale x the design's
-  bool modeless = false;      ///< every failure recorded as unknown_failure
-  double missing = 0;         ///< probability of dropping a trial
-  int trials = 0;             ///< > 0 overrides trials per condition
+  double lapse = -1;         ///< < 0: the design's
+  double scatter_scale = 1;  ///< true scatter = scale x the design's
+  bool modeless = false;     ///< every failure recorded as unknown_failure
+  double missing = 0;        ///< probability of dropping a trial
+  int trials = 0;            ///< > 0 overrides trials per condition
   bool perturb = false;
   uint64_t perturb_seed = 0;
+  /// Twin parameter overrides "key=value" applied after the design's (e.g. a variant of the
+  /// twin's own physics: twin.foam.stiffening=0).
+  std::vector<std::pair<std::string, std::string>> set;
 };
 
 /// One lab's draw of the base parameters (--perturb): multiplicative factors.
 struct Perturbation {
-  double foam_k = 1, foam_b = 1, collapse_k = 1, stroke = 1, inertia = 1, mass = 1,
-         limit_size = 1, rebound_k = 1;
+  double foam_k = 1, foam_b = 1, collapse_k = 1, stroke = 1, inertia = 1, mass = 1, limit_size = 1,
+         rebound_k = 1;
   std::string Describe() const;
 };
 Perturbation DrawPerturbation(uint64_t seed);

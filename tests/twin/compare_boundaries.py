@@ -6,7 +6,7 @@ on the wall) and each tangential speed, both models are run on the same fine v_n
 without scatter or parameter uncertainty (one deterministic trajectory per cell), and every
 change of outcome along v_n is reported. Prints the Markdown table TWIN.md quotes.
 
-    tests/twin/compare_boundaries.py --bin build/bin [--step 0.01]
+    tests/twin/compare_boundaries.py --bin build/bin [--step 0.01] [--twin-set KEY=VALUE ...]
 """
 import argparse
 import csv
@@ -55,6 +55,8 @@ def main():
     ap.add_argument("--step", type=float, default=0.01)
     ap.add_argument("--vn-min", type=float, default=0.3)
     ap.add_argument("--vn-max", type=float, default=3.6)
+    ap.add_argument("--twin-set", action="append", default=[],
+                    help="a twin parameter key=value for a variant of the twin (repeatable)")
     args = ap.parse_args()
     count = int(round((args.vn_max - args.vn_min) / args.step)) + 1
     with tempfile.TemporaryDirectory() as tmp:
@@ -82,7 +84,8 @@ def main():
             out = subprocess.run(
                 [os.path.join(args.bin, "perch-twin"), "scan", "--surface", surface, "--gripper",
                  gripper, "--vt", str(vt), "--vn-min", str(args.vn_min), "--vn-max",
-                 str(args.vn_max), "--vn-step", str(args.step), "--json"],
+                 str(args.vn_max), "--vn-step", str(args.step), "--json"]
+                + [a for kv in args.twin_set for a in ("--set", kv)],
                 check=True, capture_output=True, text=True).stdout
             tw = [(d["from_vn"], d["outcome"]) for d in json.loads(out)]
             pe = transitions(sorted(perch[(pname, round(vt, 3))]))

@@ -52,8 +52,8 @@ std::string ApplyEffect(const std::string& spec, Effects* effects) {
     }
     if (value < p.min || value > p.max) {
       std::ostringstream os;
-      os << "--effect '" << spec << "': " << p.effect << "." << p.param << " must lie in ["
-         << p.min << ", " << p.max << "] " << p.unit << " (typical " << p.typical << ")";
+      os << "--effect '" << spec << "': " << p.effect << "." << p.param << " must lie in [" << p.min
+         << ", " << p.max << "] " << p.unit << " (typical " << p.typical << ")";
       return os.str();
     }
     effects->*(p.enabled) = true;

@@ -14,7 +14,8 @@ namespace twin {
 /// Every effect the twin knows, each off by default.
 struct Effects {
   bool pad_slip = false;
-  double pad_slip_max_travel = 0.004;  ///< m: tip travel along the surface tolerated before the latch
+  double pad_slip_max_travel =
+      0.004;  ///< m: tip travel along the surface tolerated before the latch
   bool latch_bounce = false;
   double latch_bounce_max_speed = 1.8;  ///< m/s: largest mechanism normal speed the latch holds
   bool truss_friction = false;

@@ -6,7 +6,6 @@
 //   perch-twin effects
 // Bad input: a message naming the option or file:line and the fix, exit 2.
 #include <CLI/CLI.hpp>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -159,11 +158,14 @@ int main(int argc, char** argv) {
   synth->add_option("--seed", so.seed, "campaign seed")->required();
   synth->add_option("--out", out_path, "trials CSV to write")->required();
   synth->add_option("--effect", synth_effects, "hidden effect NAME.PARAM=VALUE (repeatable)");
-  synth->add_option("--lapse", so.lapse, "probability of an unknown_failure lapse (default: design's)");
+  synth->add_option("--lapse", so.lapse,
+                    "probability of an unknown_failure lapse (default: design's)");
   synth->add_option("--scatter-scale", so.scatter_scale, "true scatter = F x the design's");
   synth->add_flag("--modeless", so.modeless, "every failure recorded as unknown_failure");
   synth->add_option("--missing", so.missing, "probability of dropping a trial");
   synth->add_option("--trials", so.trials, "trials per condition (overrides the design)");
+  std::vector<std::string> synth_sets;
+  synth->add_option("--set", synth_sets, "twin parameter key=value (repeatable; TWIN.md)");
   synth->add_option("--perturb", perturb_seed, "draw the twin's base parameters (seed)")
       ->each([&](const std::string&) { so.perturb = true; });
 
@@ -181,8 +183,8 @@ int main(int argc, char** argv) {
 
   if (eff->parsed()) {
     for (const twin::EffectParam& e : twin::EffectLibrary()) {
-      std::printf("%-17s %-14s [%g, %g] %s, typical %g\n", e.effect, e.param, e.min, e.max,
-                  e.unit, e.typical);
+      std::printf("%-17s %-14s [%g, %g] %s, typical %g\n", e.effect, e.param, e.min, e.max, e.unit,
+                  e.typical);
     }
     return 0;
   }
@@ -197,17 +199,22 @@ int main(int argc, char** argv) {
     twin::SpineDraw spines;
     DrawSpinesFor(seed, &p, &spines);
     if (sim->parsed()) {
-      if (!(sc.vn > 0 && sc.vn < 50)) return BadInput("--vn must be in (0, 50) m/s (towards the surface)");
-      if (!std::isfinite(sc.vt) || std::fabs(sc.vt) > 50) return BadInput("--vt must be in [-50, 50] m/s");
+      if (!(sc.vn > 0 && sc.vn < 50))
+        return BadInput("--vn must be in (0, 50) m/s (towards the surface)");
+      if (!std::isfinite(sc.vt) || std::fabs(sc.vt) > 50)
+        return BadInput("--vt must be in [-50, 50] m/s");
       std::ofstream trace;
       twin::Observer observer = [&](double t, const twin::State& y, const twin::Mode& m,
                                     const twin::Eval& e) {
-        trace << t << "," << y[0] << "," << y[1] << "," << y[2] << "," << y[3] << "," << y[4]
-              << "," << y[5] << "," << e.xm << "," << e.ym << "," << e.foam_d[0] << ","
-              << e.foam_d[1] << "," << (m.foam_on[0] ? e.foam_fy[0] : 0) << ","
+        trace << t << "," << y[0] << "," << y[1] << "," << y[2] << "," << y[3] << "," << y[4] << ","
+              << y[5] << "," << e.xm << "," << e.ym << "," << e.foam_d[0] << "," << e.foam_d[1]
+              << "," << (m.foam_on[0] ? e.foam_fy[0] : 0) << ","
               << (m.foam_on[1] ? e.foam_fy[1] : 0) << "," << (m.wall_on ? e.wall_fn : 0) << ","
               << e.pad_shear << "," << e.pad_normal << "," << e.pad_fraction << ","
-              << (m.latched ? "latched" : m.tip_on ? "collapsing" : "approach") << "\n";
+              << (m.latched  ? "latched"
+                  : m.tip_on ? "collapsing"
+                             : "approach")
+              << "\n";
       };
       if (!trace_path.empty()) {
         trace.open(trace_path);
@@ -226,8 +233,8 @@ int main(int argc, char** argv) {
                   << ", \"collision_restitution\": " << Num(r.collision_restitution)
                   << ", \"peak_pad_load_n\": " << Num(r.peak_pad_load)
                   << ", \"peak_pad_normal_n\": " << Num(r.peak_pad_normal)
-                  << ", \"peak_load_fraction\": " << Num(r.peak_load_fraction)
-                  << ", \"spines\": [" << spines.side_a << ", " << spines.side_b << "]"
+                  << ", \"peak_load_fraction\": " << Num(r.peak_load_fraction) << ", \"spines\": ["
+                  << spines.side_a << ", " << spines.side_b << "]"
                   << ", \"end_time_s\": " << Num(r.end_time) << ", \"steps\": " << r.steps
                   << ", \"events\": " << r.events << "}\n";
       } else {
@@ -248,7 +255,8 @@ int main(int argc, char** argv) {
       return 0;
     }
     // scan: outcomes along v_n; a boundary is printed where the outcome changes.
-    if (!(vn_min > 0 && vn_max > vn_min && vn_step > 0)) return BadInput("scan: need 0 < vn-min < vn-max, vn-step > 0");
+    if (!(vn_min > 0 && vn_max > vn_min && vn_step > 0))
+      return BadInput("scan: need 0 < vn-min < vn-max, vn-step > 0");
     std::string last;
     std::ostringstream js;
     for (double vn = vn_min; vn <= vn_max + 1e-9; vn += vn_step) {
@@ -273,11 +281,21 @@ int main(int argc, char** argv) {
     const std::string err = twin::ApplyEffect(e, &so.effects);
     if (!err.empty()) return BadInput(err);
   }
-  if (!(so.scatter_scale >= 0 && so.scatter_scale <= 10)) return BadInput("--scatter-scale must be in [0, 10]");
-  if (!(so.missing >= 0 && so.missing < 1)) return BadInput("--missing must be a probability in [0, 1)");
+  if (!(so.scatter_scale >= 0 && so.scatter_scale <= 10))
+    return BadInput("--scatter-scale must be in [0, 10]");
+  if (!(so.missing >= 0 && so.missing < 1))
+    return BadInput("--missing must be a probability in [0, 1)");
   if (so.lapse > 0.5) return BadInput("--lapse must be in [0, 0.5]");
   if (so.trials < 0 || so.trials > 100000) return BadInput("--trials must be in [1, 100000]");
   so.perturb_seed = perturb_seed;
+  for (const std::string& kv : synth_sets) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos) return BadInput("--set '" + kv + "': expected key=value");
+    so.set.push_back({kv.substr(0, eq), kv.substr(eq + 1)});
+    Params probe;
+    const std::string bad = twin::ApplySetting(kv.substr(0, eq), kv.substr(eq + 1), &probe);
+    if (!bad.empty()) return BadInput("--set: " + bad);
+  }
   twin::Design design;
   std::string err = twin::LoadDesign(design_path, &design);
   if (!err.empty()) return BadInput(err);
@@ -290,23 +308,24 @@ int main(int argc, char** argv) {
   twin::CampaignStats stats;
   err = twin::RunCampaign(design, so, &rows, &stats);
   if (!err.empty()) return BadInput(design_path + ": " + err);
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::ostringstream comment;
   comment << "perch-twin synth: design " << design.name << ", seed " << so.seed << ", effects "
           << twin::DescribeEffects(so.effects) << ", scatter x" << so.scatter_scale
           << (so.modeless ? ", modeless" : "");
   if (so.perturb) comment << ", perturb " << perturb_seed;
+  for (const std::string& kv : synth_sets) comment << ", set " << kv;
   std::ofstream out(out_path);
   if (!out) return BadInput("--out '" + out_path + "': cannot write");
   twin::WriteTrials(rows, comment.str(), out);
   out.close();
   if (!out) return BadInput("--out '" + out_path + "': write failed");
-  std::fprintf(stderr,
-               "perch-twin: %d trials simulated in %.2f s (success %d, no_latch %d, jam %d, "
-               "pad_failure %d, slip %d, solver_error %d), %d lapses, %d dropped, %d written to %s\n",
-               stats.simulated, secs, stats.counts[0], stats.counts[1], stats.counts[2],
-               stats.counts[3], stats.counts[4], stats.counts[5], stats.lapses, stats.dropped,
-               stats.written, out_path.c_str());
+  std::fprintf(
+      stderr,
+      "perch-twin: %d trials simulated in %.2f s (success %d, no_latch %d, jam %d, "
+      "pad_failure %d, slip %d, solver_error %d), %d lapses, %d dropped, %d written to %s\n",
+      stats.simulated, secs, stats.counts[0], stats.counts[1], stats.counts[2], stats.counts[3],
+      stats.counts[4], stats.counts[5], stats.lapses, stats.dropped, stats.written,
+      out_path.c_str());
   return 0;
 }

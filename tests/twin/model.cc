@@ -16,8 +16,6 @@ constexpr double kFrictionSpeed = 0.01;
 // Blend speed between the foam's loading and unloading curves (m/s).
 constexpr double kFoamBlendSpeed = 0.02;
 
-double Deg(double rad) { return rad * 180.0 / kPi; }
-
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
@@ -220,8 +218,8 @@ Eval Evaluate(const Params& p, const std::array<double, 2>& gravity, const Mode&
     const Gripper& gr = p.gripper;
     double friction = 2 * gr.joint_friction * gr.joint_normal_force * gr.slide / gr.stroke;
     if (p.effects.truss_friction) friction += p.effects.truss_friction_force;
-    const double fc = gr.collapse_stiffness * (gr.stroke - e.ym) +
-                      friction * std::tanh(-e.vym / kFrictionSpeed);
+    const double fc =
+        gr.collapse_stiffness * (gr.stroke - e.ym) + friction * std::tanh(-e.vym / kFrictionSpeed);
     apply(rmx, rmy, 0, fc);
     power_c = fc * e.vym;  // W: rate of work on the body (negative while collapsing)
   }
@@ -294,11 +292,10 @@ Eval Evaluate(const Params& p, const std::array<double, 2>& gravity, const Mode&
   }
 
   // Residual rotor thrust: along the thrust axis b_y (where rotors push), at the cm.
-  if (p.effects.rotor_thrust) apply(0, 0, -sn * p.effects.rotor_thrust_thrust,
-                                    c * p.effects.rotor_thrust_thrust);
+  if (p.effects.rotor_thrust)
+    apply(0, 0, -sn * p.effects.rotor_thrust_thrust, c * p.effects.rotor_thrust_thrust);
 
   e.deriv = {vx, vy, w, fx / p.mass, fy / p.mass, tau / p.inertia, power_c};
-  (void)Deg;
   return e;
 }
 

@@ -45,47 +45,47 @@ struct LimitCurve {
 /// One gripper: its truss and attachment technology.
 struct Gripper {
   std::string name;
-  double stroke = 0;              ///< m: collapse travel from tip touch to the latch
-  double collapse_stiffness = 0;  ///< N/m: k_c
-  double truss_angle_deg = 0;     ///< theta_t: link angle from the surface
-  double stop_friction = 0;       ///< mu at the hard stop (jam friction angle, Fig. 3)
-  double joint_friction = 0.2;    ///< Eq. 1's mu
+  double stroke = 0;                ///< m: collapse travel from tip touch to the latch
+  double collapse_stiffness = 0;    ///< N/m: k_c
+  double truss_angle_deg = 0;       ///< theta_t: link angle from the surface
+  double stop_friction = 0;         ///< mu at the hard stop (jam friction angle, Fig. 3)
+  double joint_friction = 0.2;      ///< Eq. 1's mu
   double joint_normal_force = 0.4;  ///< Eq. 1's mean normal force on a sliding joint, N
-  double slide = 0;               ///< m: sliding range per side (spine drag length)
+  double slide = 0;                 ///< m: sliding range per side (spine drag length)
   LimitCurve limit;
   double limit_size = 1;  ///< multiplies the curve (lab-to-lab pad size; --perturb)
 };
 
 /// The whole parameter set of the twin.
 struct Params {
-  double mass = 0.120;          ///< kg
-  double inertia = 2.1e-4;      ///< kg m^2
-  double arm_length = 0.065;    ///< m: L, foam columns at b_x = +-L
-  double foam_mount = 0.0082;   ///< m: h_f, foam attachment depth below the cm
-  double mech_depth = 0.0208;   ///< m: h_c, collapsed mechanism bottom M below the cm
-  double foam_k = 85;           ///< N/m per pair
-  double foam_b = 2.1;          ///< N s/m per pair, normal
-  double foam_bx = 1.0;         ///< N s/m per pair, tangential
-  double foam_length = 0.018;   ///< m: L_nf
-  double foam_stiffening = 2.5;  ///< spring k d (1 + c (d/L_nf)^2)
+  double mass = 0.120;               ///< kg
+  double inertia = 2.1e-4;           ///< kg m^2
+  double arm_length = 0.065;         ///< m: L, foam columns at b_x = +-L
+  double foam_mount = 0.0082;        ///< m: h_f, foam attachment depth below the cm
+  double mech_depth = 0.0208;        ///< m: h_c, collapsed mechanism bottom M below the cm
+  double foam_k = 85;                ///< N/m per pair
+  double foam_b = 2.1;               ///< N s/m per pair, normal
+  double foam_bx = 1.0;              ///< N s/m per pair, tangential
+  double foam_length = 0.018;        ///< m: L_nf
+  double foam_stiffening = 2.5;      ///< spring k d (1 + c (d/L_nf)^2)
   double foam_bottom_strain = 0.85;  ///< strain where the foam bottoms out
   double foam_bottom_k = 5000;       ///< N/m beyond it (the rotor guard)
   double foam_unload_ratio = 0.3;    ///< share of the stiffening force returned on unloading
-  double wall_k = 1e4;          ///< N/m: secant stiffness at wall_ref
-  double wall_ref = 0.004;      ///< m
+  double wall_k = 1e4;               ///< N/m: secant stiffness at wall_ref
+  double wall_ref = 0.004;           ///< m
   double wall_exponent = 1.5;
   double wall_restitution = 0.37;  ///< Flores restitution parameter of the wall element
-  double wall_bx = 20;          ///< N s/m tangential while in contact
-  double wall_min_impact = 0.05;  ///< m/s: floor of the impact speed in the damping law
-  double rebound_k = 150;       ///< N/m
-  double gravity = 9.81;        ///< m/s^2
+  double wall_bx = 20;             ///< N s/m tangential while in contact
+  double wall_min_impact = 0.05;   ///< m/s: floor of the impact speed in the damping law
+  double rebound_k = 150;          ///< N/m
+  double gravity = 9.81;           ///< m/s^2
   Gripper gripper;
   Effects effects;
   double spine_fraction = 1;  ///< spine_engagement: fraction of the limit curve engaged
   // Solver.
-  double dt = 1e-4;               ///< s: RK4 step (twin_test: outcomes unchanged at dt / 2)
-  double clearance = 2e-4;        ///< m: lowest point above the surface at t = 0
-  double max_time_to_latch = 0.5; ///< s
+  double dt = 1e-4;                   ///< s: RK4 step (twin_test: outcomes unchanged at dt / 2)
+  double clearance = 2e-4;            ///< m: lowest point above the surface at t = 0
+  double max_time_to_latch = 0.5;     ///< s
   double horizon_after_latch = 0.25;  ///< s (twin_test: unchanged at 4x)
 };
 
@@ -120,7 +120,7 @@ using State = std::array<double, kStateSize>;
 /// The discrete part of the hybrid state: which phase, which contacts are closed.
 struct Mode {
   bool latched = false;
-  bool tip_on = false;      ///< truss tip on the surface, collapsing (engagement spring on)
+  bool tip_on = false;       ///< truss tip on the surface, collapsing (engagement spring on)
   bool tip_touched = false;  ///< the tip has touched at least once
   bool foam_on[2] = {false, false};
   bool wall_on = false;
@@ -134,10 +134,10 @@ struct Mode {
 struct Eval {
   State deriv{};
   double xm = 0, ym = 0, vxm = 0, vym = 0;  ///< mechanism point M, position and velocity
-  double foam_d[2] = {0, 0};     ///< foam compression along the body axis, m
-  double foam_fy[2] = {0, 0};    ///< normal component of the foam force (if closed), N
-  double wall_fn = 0;            ///< normal wall force (if closed, or would-be), N
-  double pad_shear = 0, pad_normal = 0;  ///< rebound spring's pull on the gripper, N
+  double foam_d[2] = {0, 0};                ///< foam compression along the body axis, m
+  double foam_fy[2] = {0, 0};               ///< normal component of the foam force (if closed), N
+  double wall_fn = 0;                       ///< normal wall force (if closed, or would-be), N
+  double pad_shear = 0, pad_normal = 0;     ///< rebound spring's pull on the gripper, N
   double pad_fraction = 0;  ///< load fraction against the limit curve (with effects)
 };
 

@@ -3,9 +3,9 @@
 //   guard        active while                 g                            on firing
 //   kLatch       collapsing                   -y_M                         latch (or latch_bounce)
 //   kAway        engaging                     y' (cm normal velocity)      no_latch
-//   kTipTouch    engaging, tip not yet down   stroke - y_M                 collapse starts, jam check
-//   kTipLift     collapsing                   y_M - stroke                 no_latch (truss re-extended)
-//   kSlip        collapsing, pad_slip on      |x_M - x_M0| - max_travel    slip
+//   kTipTouch    engaging, tip not yet down   stroke - y_M                 collapse starts, jam
+//   check kTipLift     collapsing                   y_M - stroke                 no_latch (truss
+//   re-extended) kSlip        collapsing, pad_slip on      |x_M - x_M0| - max_travel    slip
 //   kFoam0/1     always                       open: min(d, F_y - 1 mN)     close / open
 //                                              closed: -F_y
 //   kWall        latched                      open: F_n - 1 mN             close (record v-) / open
@@ -68,12 +68,18 @@ void Guards(const Params& p, const Mode& m, const Eval& e, const State& s,
 
 const char* OutcomeName(Outcome o) {
   switch (o) {
-    case Outcome::kSuccess: return "success";
-    case Outcome::kNoLatch: return "no_latch";
-    case Outcome::kJam: return "jam";
-    case Outcome::kPadFailure: return "pad_failure";
-    case Outcome::kSlip: return "slip";
-    case Outcome::kSolverError: return "solver_error";
+    case Outcome::kSuccess:
+      return "success";
+    case Outcome::kNoLatch:
+      return "no_latch";
+    case Outcome::kJam:
+      return "jam";
+    case Outcome::kPadFailure:
+      return "pad_failure";
+    case Outcome::kSlip:
+      return "slip";
+    case Outcome::kSolverError:
+      return "solver_error";
   }
   return "solver_error";
 }
@@ -107,8 +113,8 @@ Result Simulate(const Params& p, const Scenario& sc, const Observer* observer) {
   };
   auto at = [&](const State& y) { return y == last_state ? last : eval(y); };
 
-  const double jam_ratio =
-      1.0 / std::tan((p.gripper.truss_angle_deg * kPi / 180.0) + std::atan(p.gripper.stop_friction));
+  const double jam_ratio = 1.0 / std::tan((p.gripper.truss_angle_deg * kPi / 180.0) +
+                                          std::atan(p.gripper.stop_friction));
   double t = 0;
   std::array<double, kG> g0;
   std::array<bool, kG> fired;
@@ -121,7 +127,8 @@ Result Simulate(const Params& p, const Scenario& sc, const Observer* observer) {
   };
   while (true) {
     // Horizons.
-    if (!m.latched && t >= p.max_time_to_latch) return finish(Outcome::kNoLatch, "no latch by the time limit");
+    if (!m.latched && t >= p.max_time_to_latch)
+      return finish(Outcome::kNoLatch, "no latch by the time limit");
     if (m.latched && t - r.latch_time >= p.horizon_after_latch) {
       return finish(Outcome::kSuccess, "latched, pads held through the horizon");
     }

@@ -20,17 +20,17 @@ const char* OutcomeName(Outcome o);
 struct Result {
   Outcome outcome = Outcome::kSolverError;
   std::string reason;  ///< one line: what decided the outcome
-  double latch_time = std::numeric_limits<double>::quiet_NaN();  ///< s after touchdown
-  double absorbed = std::numeric_limits<double>::quiet_NaN();  ///< J taken by the collapse
+  double latch_time = std::numeric_limits<double>::quiet_NaN();   ///< s after touchdown
+  double absorbed = std::numeric_limits<double>::quiet_NaN();     ///< J taken by the collapse
   double latch_speed = std::numeric_limits<double>::quiet_NaN();  ///< cm normal speed at latch
   /// Vehicle restitution: cm normal speed when the wall contact first opens over the
   /// touchdown v_n; collision restitution: the same over the cm normal speed at the latch.
   double restitution = std::numeric_limits<double>::quiet_NaN();
   double collision_restitution = std::numeric_limits<double>::quiet_NaN();
-  double peak_pad_load = 0;      ///< N, magnitude of the rebound spring's pull
-  double peak_pad_normal = 0;    ///< N
+  double peak_pad_load = 0;       ///< N, magnitude of the rebound spring's pull
+  double peak_pad_normal = 0;     ///< N
   double peak_load_fraction = 0;  ///< of the limit curve (1 = on it)
-  double end_time = 0;           ///< s
+  double end_time = 0;            ///< s
   long steps = 0;
   int events = 0;
 };

@@ -132,7 +132,7 @@ TEST(TwinPaperClaims, MicrospineNeedsMoreSpeedToLatchAndPerchesAt15And02) {
   EXPECT_GT(b.low, dry.low + 0.15);
   EXPECT_EQ(Simulate(spine, Wall(1.5, 0.2)).outcome, Outcome::kSuccess);
   // Strong in shear: a load the dry adhesive cannot hold, the spines can.
-  EXPECT_GT(spine.gripper.limit.Fraction(6.2, 0) , 0.0);
+  EXPECT_GT(spine.gripper.limit.Fraction(6.2, 0), 0.0);
   EXPECT_LT(spine.gripper.limit.Fraction(6.2, 0), 0.9);
   EXPECT_GE(DefaultParams().gripper.limit.Fraction(6.2, 0), 1.0 - 1e-12);
 }
@@ -294,7 +294,9 @@ std::string Csv(const Design& d, const SynthOptions& o) {
 
 Design Shipped() {
   Design d;
-  EXPECT_EQ(LoadDesign(std::string(PERCH_SOURCE_DIR) + "/client/examples/calibration-design.yaml", &d), "");
+  EXPECT_EQ(
+      LoadDesign(std::string(PERCH_SOURCE_DIR) + "/client/examples/calibration-design.yaml", &d),
+      "");
   return d;
 }
 
@@ -368,7 +370,8 @@ TEST(TwinCampaign, OptionsDoWhatTheySay) {
     EXPECT_EQ(RunCampaign(d, s, &rows, &st), "");
     std::map<std::string, std::set<std::string>> per;
     for (const TrialRow& r : rows) {
-      per[r.configuration + "/" + std::to_string(r.vn) + "/" + std::to_string(r.vt)].insert(r.outcome);
+      per[r.configuration + "/" + std::to_string(r.vn) + "/" + std::to_string(r.vt)].insert(
+          r.outcome);
     }
     int mixed = 0;
     for (const auto& kv : per) mixed += kv.second.size() > 1 ? 1 : 0;
@@ -383,8 +386,8 @@ TEST(TwinCampaign, PerturbationDrawsOneLabsGearDeterministically) {
   EXPECT_EQ(a.Describe(), b.Describe());
   EXPECT_NE(a.Describe(), c.Describe());
   for (const Perturbation& d : {a, c}) {
-    for (double f : {d.foam_k, d.foam_b, d.collapse_k, d.stroke, d.inertia, d.mass,
-                     d.limit_size, d.rebound_k}) {
+    for (double f : {d.foam_k, d.foam_b, d.collapse_k, d.stroke, d.inertia, d.mass, d.limit_size,
+                     d.rebound_k}) {
       EXPECT_GT(f, 0.45);
       EXPECT_LT(f, 1.55);
     }
@@ -403,7 +406,8 @@ TEST(TwinCampaign, BadDesignsAreRefusedWithFileAndLine) {
   {
     std::ofstream f(path);
     f << "name: bad\ntrials_per_condition: 5\nconfigurations:\n  - name: vertical\n"
-         "    normal_velocity: {min: 0.5, max: 3.3, count: 8}\n    tangental_velocity: {values: [0]}\n";
+         "    normal_velocity: {min: 0.5, max: 3.3, count: 8}\n    tangental_velocity: {values: "
+         "[0]}\n";
   }
   Design d;
   const std::string err = LoadDesign(path, &d);
