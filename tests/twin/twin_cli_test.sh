@@ -56,6 +56,11 @@ grep -q ",slip,\$" "$work/s.csv" || fail "pad_slip hidden, no slip recorded"
 "$twin" synth --design "$design" --seed 1 --out "$work/p.csv" --trials 2 --perturb 9 2>"$work/p.log"
 grep -q "foam.stiffness x" "$work/p.log" || fail "--perturb does not print what it drew"
 
+"$twin" synth --design "$design" --seed 1 --out "$work/v.csv" --trials 2 \
+  --set twin.foam.stiffening=0 --set twin.foam.bottom_stiffness=0 2>/dev/null || fail "--set exit $?"
+"$twin" synth --design "$design" --seed 1 --out "$work/v0.csv" --trials 2 2>/dev/null
+cmp -s <(grep -v '^#' "$work/v.csv") <(grep -v '^#' "$work/v0.csv") && fail "--set changed nothing"
+
 # --- simulate ---
 json=$("$twin" simulate --surface vertical --vn 1.4 --vt 0.3 --json)
 python3 -c 'import json,sys; d=json.loads(sys.argv[1]); assert d["outcome"]=="success" and d["latch_time_s"]>0 and d["peak_pad_load_n"]>0 and 0.15<d["restitution"]<0.35, d' "$json" ||
@@ -79,6 +84,7 @@ expect_2 "missing design" "cannot read" "$twin" synth --design "$work/none.yaml"
 expect_2 "bad surface" "--surface" "$twin" simulate --surface wall --vn 1.4
 expect_2 "away from the surface" "--vn" "$twin" simulate --vn -1
 expect_2 "unknown parameter" "unknown parameter" "$twin" simulate --vn 1.4 --set foam.stifness=90
+expect_2 "unknown synth --set key" "unknown parameter" "$twin" synth --design "$design" --seed 1 --out "$work/x.csv" --set wall.dampning=3
 [ -e "$work/x.csv" ] && fail "a refused campaign wrote its output"
 
 if [ $fails -ne 0 ]; then
