@@ -310,7 +310,7 @@ int main(int argc, char** argv) {
   if (!err.empty()) return BadInput(design_path + ": " + err);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::ostringstream comment;
-  comment << "perch-twin synth: design " << design.name << ", seed " << so.seed << ", effects "
+  comment << "perch-twin synth: design " << design.name << ", seed " << so.seed << ", --effect "
           << twin::DescribeEffects(so.effects) << ", scatter x" << so.scatter_scale
           << (so.modeless ? ", modeless" : "");
   if (so.perturb) comment << ", perturb " << perturb_seed;
