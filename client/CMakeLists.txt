@@ -20,6 +20,13 @@ target_link_libraries(perch_plot PUBLIC perch_envelope perch_common PkgConfig::C
 find_package(NLopt 2.7 CONFIG REQUIRED HINTS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/nlopt_cxx)
 add_library(perch_calibration STATIC
   calibration/calibrate.cc
+  calibration/campaign.cc
+  calibration/held_out.cc
+  calibration/posterior.cc
+  calibration/selection.cc
+  calibration/separating_trials.cc
+  calibration/statistics.cc
+  calibration/trace_analysis.cc
   calibration/design.cc
   calibration/fit.cc
   calibration/likelihood.cc

@@ -30,17 +30,19 @@ perch_test(traces_test SOURCES client/calibration/traces_test.cc LIBS perch_cali
 perch_test(predictor_test SOURCES client/calibration/predictor_test.cc LIBS perch_calibration)
 perch_test(synth_test SOURCES client/calibration/synth_test.cc LIBS perch_calibration)
 perch_test(fit_test SOURCES client/calibration/fit_test.cc LIBS perch_calibration)
+perch_test(campaign_test SOURCES client/calibration/campaign_test.cc LIBS perch_calibration)
+perch_test(posterior_test SOURCES client/calibration/posterior_test.cc LIBS perch_calibration)
 
 add_test(NAME simulate_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/simulate_cli_test.sh $<TARGET_FILE:perch>)
 add_test(NAME calibration_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/calibration_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})
-# The calibration issue's rates: every library effect named, no false positives, wear
-# never named, the held-out gap closed (bench/calibration_study.py; ~10 min on 2 cores).
+# A deterministic slice of the calibration study (bench/calibration_study.py --slice):
+# campaigns from the independent twin and from a perturbed lab, with and without a hidden
+# effect; the full rates are a bench command (README, CALIBRATION.md).
 add_test(NAME calibration_study_test
-         COMMAND python3 ${CMAKE_SOURCE_DIR}/bench/calibration_study.py --seeds 1 2
-                 --null-seeds 1 2 3 4 --jobs 2)
+         COMMAND python3 ${CMAKE_SOURCE_DIR}/bench/calibration_study.py --slice --check --jobs 2)
 set_tests_properties(calibration_study_test PROPERTIES
   ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
   TIMEOUT 3000 RUN_SERIAL TRUE)

@@ -27,7 +27,8 @@ struct CalibrateOptions {
   std::vector<std::string> candidates;  // effects to try ("" = the whole library)
   bool score_only = false;              // score the model as given: no fitting
   int bootstrap = 200;                  // parametric-bootstrap replicates for fit tests
-  bool envelopes = true;                // before/after envelopes and the discrepancy map
+  double lapse = -1;  // >= 0 fixes the lapse rate (default: fitted, or 0.01 when unidentifiable)
+  bool envelopes = true;  // before/after envelopes and the discrepancy map
   /// Runs a resolved sweep and returns its cells; set to run the envelopes on the
   /// distributed service (`--service`), else they run in this process.
   std::function<StatusOr<std::vector<runner::CellAggregate>>(const perch::v1::SweepSpec&)>

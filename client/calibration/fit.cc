@@ -47,9 +47,16 @@ double FreeParameter::FromUnit(double u) const {
   return std::clamp(lo + u * (hi - lo), lo, hi);
 }
 
+std::string Candidate::label() const {
+  if (effects.empty()) return "baseline";
+  std::string out;
+  for (const auto& e : effects) out += (out.empty() ? "" : "+") + e;
+  return out;
+}
+
 ModelPatch Candidate::Patch(const std::vector<double>& values) const {
   ModelPatch patch;
-  if (!effect.empty()) patch.enable.push_back(effect);
+  for (const auto& e : effects) patch.enable.push_back(e);
   for (size_t i = 0; i < params.size(); ++i) {
     for (const auto& path : params[i].paths) patch.values.emplace_back(path, values[i]);
   }
@@ -74,10 +81,17 @@ Candidate BaselineCandidate(const perch::v1::Model& base) {
 }
 
 Candidate EffectCandidate(const std::string& effect, const perch::v1::Model& base) {
+  return StackCandidate(BaselineCandidate(base), effect);
+}
+
+Candidate StackCandidate(const Candidate& on, const std::string& effect) {
   Candidate c;
-  c.effect = effect;
+  c.effects = on.effects;
+  c.effects.push_back(effect);
   const auto* field = model::EffectField(effect);
   if (field == nullptr) throw std::invalid_argument("unknown effect " + effect);
+  c.params.assign(on.params.begin(), on.params.begin() + on.num_effect_params);
+  c.newest_param = on.num_effect_params;
   const auto* type = field->message_type();
   for (int i = 0; i < type->field_count(); ++i) {
     const auto* f = type->field(i);
@@ -89,8 +103,23 @@ Candidate EffectCandidate(const std::string& effect, const perch::v1::Model& bas
                             o.GetExtension(perch::v1::typical), o.GetExtension(perch::v1::unit)));
   }
   c.num_effect_params = static_cast<int>(c.params.size());
-  for (auto& p : NuisanceParameters(base)) c.params.push_back(std::move(p));
+  c.params.insert(c.params.end(), on.params.begin() + on.num_effect_params, on.params.end());
   return c;
+}
+
+std::vector<double> StackValues(const Candidate& on, const std::vector<double>& on_values,
+                                const Candidate& stacked) {
+  std::vector<double> v(on_values.begin(), on_values.begin() + on.num_effect_params);
+  for (int i = on.num_effect_params; i < stacked.num_effect_params; ++i)
+    v.push_back(stacked.params[static_cast<size_t>(i)].start);
+  v.insert(v.end(), on_values.begin() + on.num_effect_params, on_values.end());
+  return v;
+}
+
+std::vector<double> Starts(const Candidate& c) {
+  std::vector<double> v;
+  for (const auto& p : c.params) v.push_back(p.start);
+  return v;
 }
 
 StatusOr<FitResult> Fitter::Evaluate(const Candidate& c, const std::vector<double>& values,
@@ -101,15 +130,15 @@ StatusOr<FitResult> Fitter::Evaluate(const Candidate& c, const std::vector<doubl
   FitResult r;
   r.values = values;
   r.predicted = std::move(predicted).value();
-  r.lapse = FitLapse(*observed_, r.predicted, predictor_->samples(), subset);
+  r.lapse = fixed_lapse_ >= 0 ? fixed_lapse_
+                              : FitLapse(*observed_, r.predicted, predictor_->samples(), subset);
   r.log_likelihood = LogLikelihood(*observed_, r.predicted, predictor_->samples(), r.lapse, subset);
   r.evaluations = 1;
   return r;
 }
 
 StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
-                                const std::vector<int>* subset, bool screen, int max_evaluations,
-                                double screen_reference) {
+                                const std::vector<int>* subset, const FitOptions& options) {
   const size_t n = c.params.size();
   FitResult best;
   Status error = Status::Ok();
@@ -125,10 +154,11 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
     if (ll > best.log_likelihood) best = std::move(r).value();
     return ll;
   };
-  // 1. Screening along the effect's first parameter.
-  if (screen && c.num_effect_params > 0) {
-    const double start_ll = screen_reference;
-    // Twice: with the nuisance parameters at `start` (the baseline's fit) and at the
+  int max_evaluations = options.max_evaluations;
+  // 1. Screening along the newest effect's first parameter.
+  const auto screened = static_cast<size_t>(c.newest_param);
+  if (options.screen && c.num_effect_params > c.newest_param) {
+    // Twice: with the nuisance parameters at `start` (the previous step's fit) and at the
     // model's own values. A baseline fit can push the wall to a bound to mimic the effect;
     // the effect's basin is then found from the unbiased nuisance values.
     std::vector<std::vector<double>> starts = {start};
@@ -136,32 +166,35 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
     for (size_t i = static_cast<size_t>(c.num_effect_params); i < n; ++i)
       nominal[i] = c.params[i].start;
     if (nominal != start) starts.push_back(nominal);
-    const FreeParameter& p = c.params[0];
+    const FreeParameter& p = c.params[screened];
     for (const auto& from : starts) {
       for (int i = 0; i < kScreenPoints; ++i) {
         std::vector<double> v = from;
-        v[0] = p.FromUnit(static_cast<double>(i) / (kScreenPoints - 1));
+        v[screened] = p.FromUnit(static_cast<double>(i) / (kScreenPoints - 1));
         eval(v);
         if (!error.ok()) return error;
       }
     }
     start = best.values;
-    // The grid includes the effect's weak end (the baseline, nested): if no point beats
-    // `start` by a log-likelihood unit, the effect has nothing to offer and the local
-    // search would only chase Monte Carlo noise.
-    if (best.log_likelihood < start_ll + 1.0) max_evaluations = 0;
+    // The grid includes the effect's weak end (the previous model, nested): if no point
+    // beats the reference by a log-likelihood unit, the effect has nothing to offer and
+    // the local search would only chase Monte Carlo noise.
+    if (best.log_likelihood < options.screen_reference + 1.0) max_evaluations = 0;
   } else {
     eval(start);
     if (!error.ok()) return error;
   }
-  // 2. Subplex in the unit cube from the best point so far.
-  if (max_evaluations > 0) {
+  // 2. Subplex in the unit cube from the best point so far, restarted from the best point
+  // with a fresh simplex while a restart still gains restart_tolerance or more.
+  double step = options.initial_step;
+  for (int round = 0; max_evaluations > 0 && round <= options.max_restarts; ++round) {
+    const double before = best.log_likelihood;
     nlopt::opt opt(nlopt::LN_SBPLX, static_cast<unsigned>(n));
     opt.set_lower_bounds(std::vector<double>(n, 0.0));
     opt.set_upper_bounds(std::vector<double>(n, 1.0));
     opt.set_maxeval(max_evaluations);
     opt.set_xtol_abs(1e-3);
-    opt.set_initial_step(std::vector<double>(n, 0.08));
+    opt.set_initial_step(std::vector<double>(n, step));
     struct Ctx {
       const Candidate* c;
       decltype(eval)* f;
@@ -175,7 +208,7 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
         },
         &ctx);
     std::vector<double> u(n);
-    for (size_t i = 0; i < n; ++i) u[i] = c.params[i].ToUnit(start[i]);
+    for (size_t i = 0; i < n; ++i) u[i] = c.params[i].ToUnit(best.values[i]);
     double value = 0;
     try {
       opt.optimize(u, value);
@@ -184,15 +217,17 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
       // point evaluated so far is kept either way.
     }
     if (!error.ok()) return error;
+    if (round > 0 && best.log_likelihood - before < options.restart_tolerance) break;
+    step = std::max(0.02, step / 2);  // restarts search closer to the best point
   }
   best.evaluations = count;
   return best;
 }
 
 void Fitter::Interval(const Candidate& c, const FitResult& fit, int index,
-                      const std::vector<int>* subset, double* lo, double* hi) {
+                      const std::vector<int>* subset, double* lo, double* hi, double drop) {
   const FreeParameter& p = c.params[static_cast<size_t>(index)];
-  const double target = fit.log_likelihood - 1.92;
+  const double target = fit.log_likelihood - drop;
   const double u0 = p.ToUnit(fit.values[static_cast<size_t>(index)]);
   auto ll_at = [&](double u) {
     std::vector<double> v = fit.values;

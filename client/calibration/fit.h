@@ -34,12 +34,23 @@ struct FreeParameter {
   double FromUnit(double u) const;
 };
 
+/// A model to fit: the base model with `effects` switched on (in the order they were
+/// added by the stepwise search; empty for the baseline). Its free parameters are every
+/// effect's (in that order), then the nuisance.
 struct Candidate {
-  std::string effect;                 // "" = baseline
-  std::vector<FreeParameter> params;  // the effect's first, then the nuisance
+  std::vector<std::string> effects;
+  std::vector<FreeParameter> params;
   int num_effect_params = 0;
-  /// Parameters counted by AICc: the free ones plus the lapse rate.
-  int num_parameters() const { return static_cast<int>(params.size()) + 1; }
+  /// Index of the newest effect's first parameter (the one screened), 0 for the baseline.
+  int newest_param = 0;
+  /// Parameters counted by AICc: the free ones plus the lapse rate (when it is fitted).
+  int num_parameters(bool lapse_fitted = true) const {
+    return static_cast<int>(params.size()) + (lapse_fitted ? 1 : 0);
+  }
+  /// "baseline", "pad_slip" or "pad_slip+truss_friction".
+  std::string label() const;
+  /// The effect added last ("" for the baseline).
+  std::string newest() const { return effects.empty() ? "" : effects.back(); }
   ModelPatch Patch(const std::vector<double>& values) const;
 };
 
@@ -48,6 +59,24 @@ std::vector<FreeParameter> NuisanceParameters(const perch::v1::Model& base);
 /// The baseline candidate, and one per outcome-changing library effect.
 Candidate BaselineCandidate(const perch::v1::Model& base);
 Candidate EffectCandidate(const std::string& effect, const perch::v1::Model& base);
+/// `on` with `effect` added: its parameters go after `on`'s effect parameters.
+Candidate StackCandidate(const Candidate& on, const std::string& effect);
+/// Start values for StackCandidate(on, effect) from `on`'s fitted values: the new
+/// effect's parameters at their typical values.
+std::vector<double> StackValues(const Candidate& on, const std::vector<double>& on_values,
+                                const Candidate& stacked);
+/// Start values of `c`: every parameter's `start`.
+std::vector<double> Starts(const Candidate& c);
+
+/// Search settings (CALIBRATION.md, "Explain", says why each has its value).
+struct FitOptions {
+  bool screen = true;                // screening grid on the newest effect's first parameter
+  double screen_reference = -1e300;  // skip the local search unless the grid beats this by 1
+  int max_evaluations = 40;          // per local search
+  int max_restarts = 3;              // local searches restarted from the best point ...
+  double restart_tolerance = 0.25;   // ... until one improves the log-likelihood by less
+  double initial_step = 0.08;        // in the unit cube
+};
 
 struct FitResult {
   std::vector<double> values;
@@ -59,28 +88,36 @@ struct FitResult {
 
 class Fitter {
  public:
-  Fitter(Predictor* predictor, const std::vector<Counts>* observed)
-      : predictor_(predictor), observed_(observed) {}
+  /// `fixed_lapse` >= 0 fixes the lapse rate (campaigns that recorded no failure modes
+  /// cannot tell a lapse from a model failure); < 0 profiles it out.
+  Fitter(Predictor* predictor, const std::vector<Counts>* observed, double fixed_lapse = -1)
+      : predictor_(predictor), observed_(observed), fixed_lapse_(fixed_lapse) {}
+  Predictor* predictor() const { return predictor_; }
+  bool lapse_fitted() const { return fixed_lapse_ < 0; }
 
   /// Log-likelihood (lapse profiled) of `values` on `subset` (all when null).
   StatusOr<FitResult> Evaluate(const Candidate& c, const std::vector<double>& values,
                                const std::vector<int>* subset);
-  /// Fits `c` on `subset`, starting from `start` (its size = c.params); `screen` runs the
-  /// grid on the first effect parameter first, and skips the local search if no grid
-  /// point beats `screen_reference` (the baseline's log-likelihood) by 1.
-  /// `max_evaluations` bounds the local search.
+  /// Fits `c` on `subset`, starting from `start` (its size = c.params). With
+  /// options.screen, a grid on the newest effect's first parameter comes first (twice:
+  /// nuisance at `start` and at the model's values), and the local search is skipped if no
+  /// grid point beats options.screen_reference by 1. Subplex then runs from the best
+  /// point, and is restarted from the best point found (a fresh simplex) until a restart
+  /// improves the log-likelihood by less than options.restart_tolerance: a capped search
+  /// that stopped short of the optimum is continued, not reported.
   StatusOr<FitResult> Fit(const Candidate& c, std::vector<double> start,
-                          const std::vector<int>* subset, bool screen, int max_evaluations,
-                          double screen_reference = -1e300);
+                          const std::vector<int>* subset, const FitOptions& options);
   /// 95% likelihood interval of parameter `index` with the others held at `fit.values`
   /// (a slice, not a full profile: the log-likelihood drop of 1.92).
+  /// `drop` replaces 1.92 (scaled by the dispersion c-hat for a base model that is off).
   void Interval(const Candidate& c, const FitResult& fit, int index, const std::vector<int>* subset,
-                double* lo, double* hi);
+                double* lo, double* hi, double drop = 1.92);
   int evaluations() const { return evaluations_; }
 
  private:
   Predictor* predictor_;
   const std::vector<Counts>* observed_;
+  double fixed_lapse_;
   int evaluations_ = 0;
 };
 

@@ -36,6 +36,7 @@ double LogLikelihood(const std::vector<Counts>& obs, const std::vector<Counts>& 
   ForEach(obs.size(), subset, [&](size_t i) {
     const Probabilities q = ClassProbabilities(pred[i], samples, lapse);
     for (int c = 0; c < kNumClasses; ++c) ll += XLogY(obs[i][c], q[static_cast<size_t>(c)]);
+    ll += XLogY(obs[i][kFailureClass], 1 - q[0]);  // a failure of any mode
   });
   return ll;
 }
@@ -50,6 +51,8 @@ double Deviance(const std::vector<Counts>& obs, const std::vector<Counts>& pred,
       const double k = obs[i][static_cast<size_t>(c)];
       if (k > 0) d += 2 * k * std::log(k / (n * q[static_cast<size_t>(c)]));
     }
+    const double f = obs[i][kFailureClass];
+    if (f > 0) d += 2 * f * std::log(f / (n * (1 - q[0])));
   });
   return d;
 }

@@ -10,7 +10,10 @@
 // produced keeps a small probability, so one surprising trial costs log(6 (M + 1)) instead
 // of an infinite deviance.
 //
-//   log-likelihood  LL = sum_i sum_c n_ic log q_ic
+// A `failure` (mode not recorded) has probability 1 - q_i,success: the coarsened
+// multinomial, so success/failure-only campaigns are scored on what they recorded.
+//
+//   log-likelihood  LL = sum_i sum_c n_ic log q_ic   (+ f_i log(1 - q_i,success))
 //   deviance        D  = 2 sum_i sum_c n_ic log(n_ic / (N_i q_ic))   (multinomial, vs saturated)
 //   log loss        -LL / (number of trials)
 //   deviance residual of condition i (success vs not): sign(k - N p) sqrt(d_i), d_i the

@@ -29,9 +29,9 @@ int ClassOf(sim::Outcome outcome) {
 }
 
 const char* ClassName(int cls) {
-  static const char* const kNames[kNumClasses] = {"success",     "no_latch", "jam",
-                                                  "pad_failure", "slip",     "unknown_failure"};
-  return cls >= 0 && cls < kNumClasses ? kNames[cls] : "?";
+  static const char* const kNames[kNumObserved] = {
+      "success", "no_latch", "jam", "pad_failure", "slip", "unknown_failure", "failure"};
+  return cls >= 0 && cls < kNumObserved ? kNames[cls] : "?";
 }
 
 Status ApplyPatch(const ModelPatch& patch, perch::v1::Model* model) {

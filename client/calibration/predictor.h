@@ -26,10 +26,14 @@
 namespace perch::calibration {
 
 /// Observed classes, in the order of trials::Observed: success, no_latch, jam,
-/// pad_failure, slip, unknown_failure. A model solver_error counts as unknown_failure.
+/// pad_failure, slip, unknown_failure (the model's classes: a solver_error counts as
+/// unknown_failure), then `failure` (a failure whose mode was not recorded: observed only,
+/// any class but success). Counts has a slot for each; predictions never fill the last.
 inline constexpr int kNumClasses = 6;
 inline constexpr int kUnknownClass = 5;
-using Counts = std::array<uint32_t, kNumClasses>;
+inline constexpr int kFailureClass = 6;
+inline constexpr int kNumObserved = 7;
+using Counts = std::array<uint32_t, kNumObserved>;
 /// Trials (or samples) counted in `k`.
 inline uint32_t Total(const Counts& k) {
   uint32_t n = 0;
@@ -39,7 +43,7 @@ inline uint32_t Total(const Counts& k) {
 
 /// Class index of a simulated outcome.
 int ClassOf(sim::Outcome outcome);
-/// Name of a class ("success", ..., "unknown_failure").
+/// Name of a class ("success", ..., "unknown_failure", "failure").
 const char* ClassName(int cls);
 
 /// One measured (or designed) condition.

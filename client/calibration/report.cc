@@ -32,11 +32,11 @@ void ConfusionTable(std::ostream& out, const json& c) {
   out << "\n|---|";
   for (size_t i = 0; i < c["classes"].size(); ++i) out << "---|";
   out << "\n";
-  for (size_t r = 0; r < c["classes"].size(); ++r) {
+  for (size_t r = 0; r < c["predicted_classes"].size(); ++r) {
     int row_total = 0;
     for (const auto& v : c["predicted_by_observed"][r]) row_total += v.get<int>();
     if (row_total == 0) continue;
-    out << "| " << c["classes"][r].get<std::string>() << " |";
+    out << "| " << c["predicted_classes"][r].get<std::string>() << " |";
     for (const auto& v : c["predicted_by_observed"][r]) out << " " << v.get<int>() << " |";
     out << "\n";
   }
@@ -58,10 +58,25 @@ Status WriteReport(const json& j, const std::string& dir) {
   out << "## Verdict: **" << j["verdict"].get<std::string>() << "**";
   if (j["effect"].is_string()) out << " — `" << j["effect"].get<std::string>() << "`";
   if (j["effect"].is_array()) {
-    out << " — `" << j["effect"][0].get<std::string>() << "` or `"
-        << j["effect"][1].get<std::string>() << "`";
+    out << " —";
+    for (size_t i = 0; i < j["effect"].size(); ++i)
+      out << (i ? " or `" : " `") << j["effect"][i].get<std::string>() << "`";
+  }
+  if (j["effects"].size() > 1) {
+    out << " (then";
+    for (size_t i = 1; i < j["effects"].size(); ++i)
+      out << " `" << j["effects"][i].get<std::string>() << "`";
+    out << ")";
   }
   out << "\n\n" << j["reason"].get<std::string>() << ".\n\n";
+  if (j["verdict"] == "named")
+    out << (j["model_fits"].get<bool>()
+                ? "The model with it fits the campaign.\n\n"
+                : "**Misfit remains**: the effect explains part of the discrepancy; the rest is "
+                  "located below (\"Remaining misfit\").\n\n");
+  out << "Lapse rate: " << j["lapse_policy"].get<std::string>()
+      << "; a lapse alone (every failure a misfire) would need " << Num(j["lapse_alone"], 3)
+      << ".\n\n";
   if (!j["parameters"].empty()) {
     out << "| parameter | fitted | 95% interval | unit |\n|---|---|---|---|\n";
     for (const auto& p : j["parameters"]) {
@@ -77,8 +92,9 @@ Status WriteReport(const json& j, const std::string& dir) {
       }
       out << " | " << p["unit"].get<std::string>() << " |\n";
     }
-    out << "\nIntervals are likelihood slices (log-likelihood within 1.92 of the maximum, the "
-           "other parameters at their fitted values).\n\n";
+    out << "\nIntervals are likelihood slices (log-likelihood within 1.92 x c-hat of the "
+           "maximum, the other parameters at their fitted values; c-hat = "
+        << Num(j["posterior"]["dispersion"], 2) << ").\n\n";
   }
   out << "## The gap, before and after\n\n"
       << "| | deviance | log loss | held-out deviance | held-out log loss | AICc | lapse | fit p "
@@ -88,52 +104,98 @@ Status WriteReport(const json& j, const std::string& dir) {
     const json& s = j[k];
     out << "| " << k << " | " << Num(s["deviance"]) << " | " << Num(s["log_loss"], 4) << " | "
         << Num(s["held_out_deviance"]) << " | " << Num(s["held_out_log_loss"], 4) << " | "
-        << Num(s["aicc"]) << " | " << Num(s["lapse"], 3) << " | " << Num(s["gof_p"], 3) << " |\n";
+        << Num(s["aicc"]) << " | " << Num(s["lapse"], 3) << " | "
+        << (s.value("gof_p_at_floor", false) ? "< " : "") << Num(s["gof_p"], 3) << " |\n";
   }
   out << "\n`gap_before` = " << Num(j["gap_before"]) << ", `gap_after` = " << Num(j["gap_after"])
-      << " (" << j["gap_measure"].get<std::string>() << ").\n\n";
+      << " (" << j["gap_measure"].get<std::string>() << "). A p shown as `< x` is the floor of "
+      << "the bootstrap (no replicate as bad as the data).\n\n";
+  if (j.contains("best_candidate")) {
+    const json& b = j["best_candidate"];
+    out << "Best single candidate: `" << b["effect"].get<std::string>() << "`, AICc gain "
+        << Num(b["aicc_gain"]) << ", on fresh draws " << Num(b["confirmed_gain"])
+        << ", held-out gain " << Num(b["held_out_gain"]) << " (c-hat " << Num(b["dispersion"], 2)
+        << ")"
+        << (b["beats"].get<bool>() ? "" : ": not accepted, " + b["why_not"].get<std::string>())
+        << ".\n\n";
+  }
+  out << "## Steps\n\nEach step adds the library effect that beats the current model by the "
+         "most, in c-hat units (CALIBRATION.md, \"Name, or refuse to\").\n\n"
+         "| step | from | outcome | added | share of the discrepancy | gap after | reason |\n"
+         "|---|---|---|---|---|---|---|\n";
+  for (const auto& st : j["steps"]) {
+    out << "| " << st["step"] << " | " << st["from"].get<std::string>() << " | "
+        << st["outcome"].get<std::string>() << " | "
+        << (st.contains("added") ? st["added"].get<std::string>() : "-") << " | "
+        << (st.contains("share_of_discrepancy")
+                ? Num(100 * st["share_of_discrepancy"].get<double>(), 0) + "%"
+                : "-")
+        << " | " << (st.contains("gap") ? Num(st["gap"]) : "-") << " | "
+        << st["reason"].get<std::string>() << " |\n";
+  }
+  {
+    const json& m = j["remaining_misfit"];
+    out << "\n## Remaining misfit\n\nDeviance of the model written out: " << Num(m["deviance"])
+        << " (a right model scores about " << Num(j["after"]["expected_deviance"]) << ").\n\n"
+        << "| where | deviance | share |\n|---|---|---|\n";
+    for (const auto& c : m["by_configuration"])
+      out << "| " << c["configuration"].get<std::string>() << " | " << Num(c["deviance"]) << " | "
+          << Num(100 * c["share"].get<double>(), 0) << "% |\n";
+    for (const auto& c : m["by_speed"])
+      out << "| " << c["band"].get<std::string>() << " | " << Num(c["deviance"]) << " | "
+          << Num(100 * c["share"].get<double>(), 0) << "% |\n";
+    out << "\n| outcome | observed | expected |\n|---|---|---|\n";
+    for (const auto& c : m["by_outcome"])
+      out << "| " << c["outcome"].get<std::string>() << " | " << Num(c["observed"], 0) << " | "
+          << Num(c["expected"]) << " |\n";
+    out << "\n";
+  }
   out << "Figures: `discrepancy.png` (measured k/n over the baseline envelope, rings coloured "
          "by deviance residual: red = fewer successes than predicted), `envelope-before/` and "
          "`envelope-after/` (envelopes of the baseline and the calibrated model with the "
          "measured k/n).\n\n";
   out << "![discrepancy map](discrepancy.png)\n\n";
-  out << "## Candidates\n\nAICc gain over the baseline; the same gain with both fits re-scored "
-         "on fresh draws (the independent pool); held-out deviance (leave one configuration "
-         "out, for the best candidates).\n\n"
-         "| effect | AICc gain | gain with fresh draws | deviance | held-out deviance | beats "
-         "baseline | fitted |\n"
+  out << "## Candidates of the first step\n\nGains over the baseline: AICc; the same with both "
+         "fits re-scored on fresh draws (the independent pool); held-out deviance (leave one "
+         "configuration out, refits from scratch, for the best candidates); c-hat the "
+         "candidate's dispersion the gains are judged in.\n\n"
+         "| effect | AICc gain | fresh draws | held-out gain | c-hat | beats | fitted |\n"
          "|---|---|---|---|---|---|---|\n";
-  for (const auto& c : j["candidates"]) {
-    std::string fitted;
-    for (const auto& p : c["parameters"]) {
-      if (!p["nuisance"].get<bool>())
-        fitted += p["name"].get<std::string>() + " = " + Value(p["value"].get<double>());
+  if (!j["steps"].empty()) {
+    for (const auto& c : j["steps"][0]["candidates"]) {
+      std::string fitted;
+      for (const auto& p : c["parameters"]) {
+        if (!p["nuisance"].get<bool>())
+          fitted += p["name"].get<std::string>() + " = " + Value(p["value"].get<double>()) + " ";
+      }
+      out << "| " << c["effect"].get<std::string>() << " | " << Num(c["aicc_gain"]) << " | "
+          << Num(c["confirmed_gain"]) << " | " << Num(c["held_out_gain"]) << " | "
+          << Num(c["dispersion"], 2) << " | " << (c["beats"].get<bool>() ? "yes" : "no") << " | "
+          << fitted << " |\n";
     }
-    out << "| " << c["effect"].get<std::string>() << " | " << Num(c["aicc_gain"]) << " | "
-        << Num(c["confirmed_aic_gain"]) << " | " << Num(c["deviance"]) << " | "
-        << Num(c["held_out_deviance"]) << " | " << (c["beats_baseline"].get<bool>() ? "yes" : "no")
-        << " | " << fitted << " |\n";
   }
   if (j.contains("separating_trials")) {
-    out << "\n## Trials that would separate the two\n\nPredicted outcome mixes where the two "
-           "fitted models differ most (total variation), over each configuration's v_n x v_t "
-           "range, and the trials per condition a test needs to tell them apart (5% level, "
-           "80% power):\n\n| configuration | v_n | v_t | ";
-    std::vector<std::string> names;
-    for (const auto& [k, v] : j["separating_trials"][0].items()) {
-      if (k.rfind("outcomes_", 0) == 0) names.push_back(k);
-    }
-    for (const auto& n : names) out << n.substr(9) << " | ";
-    out << "difference | trials |\n|---|---|---|";
-    for (size_t i = 0; i < names.size(); ++i) out << "---|";
-    out << "---|---|\n";
-    for (const auto& s : j["separating_trials"]) {
-      out << "| " << s["configuration"].get<std::string>() << " | " << Num(s["normal_velocity"], 2)
-          << " | " << Num(s["tangential_velocity"], 2) << " | ";
-      for (const auto& n : names) out << s[n].get<std::string>() << " | ";
-      out << Num(s["total_variation"], 2) << " | " << s["trials_to_separate"] << " |\n";
+    out << "\n## Trials that would separate the rivals\n\nPredicted outcome mixes where the "
+           "fitted rivals differ most (total variation), over each configuration's v_n x v_t "
+           "range, and the trials per condition a test needs to tell the two most different "
+           "apart there (5% level, 80% power):\n\n| configuration | v_n | v_t | predicted "
+           "outcomes | separates | difference | trials |\n|---|---|---|---|---|---|---|\n";
+    for (const auto& t : j["separating_trials"]) {
+      std::string mixes;
+      for (const auto& [k, v] : t["outcomes"].items())
+        mixes += (mixes.empty() ? "" : "; ") + k + ": " + v.get<std::string>();
+      out << "| " << t["configuration"].get<std::string>() << " | " << Num(t["normal_velocity"], 2)
+          << " | " << Num(t["tangential_velocity"], 2) << " | " << mixes << " | "
+          << t["separates"][0].get<std::string>() << " vs " << t["separates"][1].get<std::string>()
+          << " | " << Num(t["total_variation"], 2) << " | " << t["trials_to_separate"] << " |\n";
     }
   }
+  out << "\n## Posterior-predictive envelope\n\n`envelope-after/` pools " << j["posterior"]["draws"]
+      << " posterior draws of the model written out ("
+      << j["posterior"]["method"].get<std::string>() << ", " << j["posterior"]["proposals"]
+      << " proposals, effective sample size " << Num(j["posterior"]["effective_sample_size"])
+      << "), so its intervals are predictions for new trials; `predictive.csv` gives the 95% "
+         "predictive interval of the success count of each measured condition.\n";
   out << "\n## Failure modes: predicted (most likely class of the condition) vs "
          "observed\n\nBefore:\n\n";
   ConfusionTable(out, j["before"]["confusion"]);

@@ -21,6 +21,8 @@ constexpr uint32_t kStreamLapse = 1000;
 constexpr uint32_t kStreamWear = 1001;
 constexpr uint32_t kStreamOrder = 1002;
 constexpr uint32_t kStreamNoise = 1003;
+constexpr uint32_t kStreamMissing = 1004;
+constexpr uint32_t kStreamPerturb = 1005;
 
 double StandardNormal(double u) { return -std::sqrt(2.0) * boost::math::erfc_inv(2.0 * u); }
 
@@ -31,7 +33,36 @@ std::string TraceName(const std::string& trials_file, const std::string& target)
   return target.rfind(prefix, 0) == 0 ? target.substr(prefix.size()) : target;
 }
 
+// Multiplies the limit surface's shear (a) and normal (b) coordinates.
+void ScaleLimitSurface(double a, double b, perch::v1::LimitSurface* ls) {
+  if (ls->has_shear_max()) ls->set_shear_max(ls->shear_max() * a);
+  if (ls->has_normal_max()) ls->set_normal_max(ls->normal_max() * b);
+  for (auto& p : *ls->mutable_points()) {
+    p.set_shear(p.shear() * a);
+    p.set_normal(p.normal() * b);
+  }
+}
+
 }  // namespace
+
+const std::vector<Perturbation>& PerturbationTable() {
+  // Spreads a lab's hardware plausibly differs from the paper's Table I by: foam is the
+  // least repeatable part (cut by hand, ages), springs and trusses come from stock parts.
+  static const std::vector<Perturbation> kTable = {
+      {"foam.stiffness", 0.12, "hand-cut foam: stiffness varies most"},
+      {"foam.normal_damping", 0.20, "foam damping: rate-dependent, least known"},
+      {"foam.tangential_damping", 0.20, "as the normal damping"},
+      {"gripper.truss.collapse_stiffness", 0.08, "truss spring from stock"},
+      {"gripper.truss.joint_friction", 0.15, "joint friction: assembly-dependent"},
+      {"rebound.stiffness", 0.10, "rebound spring from stock"},
+      {"body.mass", 0.03, "battery and wiring"},
+      {"limit_surface.shear", 0.10, "pads: shear capacity"},
+      {"limit_surface.normal", 0.10, "pads: normal capacity (independent: the shape changes)"},
+      {"wall.stiffness", 0.20, "the surface (also a fitted nuisance)"},
+      {"wall.normal_damping", 0.15, "the surface (also a fitted nuisance)"},
+  };
+  return kTable;
+}
 
 Status ParseEffectSetting(const std::string& text, ModelPatch* patch) {
   const size_t eq = text.find('=');
@@ -90,8 +121,50 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
   ModelPatch hidden;
   for (const std::string& e : options.effects)
     PERCH_RETURN_IF_ERROR(ParseEffectSetting(e, &hidden));
+  if (!(options.missing >= 0 && options.missing < 1))
+    return Status::InvalidArgument("--missing must lie in [0, 1) (share of trials dropped)");
+  if (!(options.scatter_scale > 0 && options.scatter_scale <= 5))
+    return Status::InvalidArgument("--scatter-scale must lie in (0, 5] (true / stated scatter)");
+  if (!(options.perturb_scale >= 0 && options.perturb_scale <= 5))
+    return Status::InvalidArgument("--perturb-scale must lie in [0, 5]");
+  if (options.trials_per_condition < 0 || options.trials_per_condition > 100000)
+    return Status::InvalidArgument("--trials must lie in [1, 100000] (trials per condition)");
   const auto& d = design.design;
-  const int per = d.trials_per_condition();
+  const int per =
+      options.trials_per_condition > 0 ? options.trials_per_condition : d.trials_per_condition();
+  SynthSummary summary;
+  // The lab's base model: one factor per perturbed parameter, shared by all configurations.
+  std::vector<double> factors;
+  if (options.perturb != 0) {
+    const auto& table = PerturbationTable();
+    for (size_t i = 0; i < table.size(); ++i) {
+      const double u =
+          runner::UniformDraw(options.perturb, static_cast<uint32_t>(i), 0, kStreamPerturb);
+      factors.push_back(std::exp(options.perturb_scale * table[i].sd * StandardNormal(u)));
+      summary.factors.emplace_back(table[i].path, factors.back());
+    }
+  }
+  auto perturb = [&](perch::v1::Model* m) -> Status {
+    const auto& table = PerturbationTable();
+    double ls_shear = 1, ls_normal = 1;
+    for (size_t i = 0; i < factors.size(); ++i) {
+      const std::string path = table[i].path;
+      if (path == "limit_surface.shear") {
+        ls_shear = factors[i];
+        continue;
+      }
+      if (path == "limit_surface.normal") {
+        ls_normal = factors[i];
+        continue;
+      }
+      auto fp = config::ResolveDoublePath(perch::v1::Model::descriptor(), path);
+      if (!fp.ok()) return fp.status();
+      config::SetDouble(m, *fp, config::GetDouble(*m, *fp) * factors[i]);
+    }
+    if (!factors.empty())
+      ScaleLimitSurface(ls_shear, ls_normal, m->mutable_gripper()->mutable_limit_surface());
+    return Status::Ok();
+  };
 
   // Models and conditions in the predictor's terms; its samples are the trials.
   std::vector<perch::v1::Model> models;
@@ -99,6 +172,7 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
   std::vector<std::string> grippers;
   for (int c = 0; c < design.resolved.configurations_size(); ++c) {
     perch::v1::Model m = design.resolved.configurations(c).resolved_model();
+    PERCH_RETURN_IF_ERROR(perturb(&m));
     PERCH_RETURN_IF_ERROR(ApplyPatch(hidden, &m));
     PERCH_RETURN_IF_ERROR(config::ValidateRanges(m).WithContext("hidden effects"));
     models.push_back(std::move(m));
@@ -121,7 +195,12 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
     k.tangential_velocity = dc.tangential_velocity;
     conditions.push_back(k);
   }
-  Predictor predictor(models, conditions, d.scatter(), options.seed, per, 2);
+  // The launcher's true scatter (the analyst is told the design's).
+  perch::v1::LauncherScatter scatter = d.scatter();
+  scatter.set_normal_velocity(scatter.normal_velocity() * options.scatter_scale);
+  scatter.set_tangential_velocity(scatter.tangential_velocity() * options.scatter_scale);
+  scatter.set_pitch(scatter.pitch() * options.scatter_scale);
+  Predictor predictor(models, conditions, scatter, options.seed, per, 2);
   auto outcomes = predictor.Outcomes(ModelPatch{});
   if (!outcomes.ok()) return outcomes.status();
 
@@ -155,7 +234,6 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
   std::fprintf(f,
                "trial,configuration,surface_angle_deg,pitch_deg,gripper,normal_velocity_m_s,"
                "tangential_velocity_m_s,outcome,trace\n");
-  SynthSummary summary;
   sim::Simulator simulator;
   std::vector<model::CompiledModel> compiled;
   for (const auto& m : models) compiled.push_back(model::Compile(m));
@@ -174,6 +252,12 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
                    options.wear * static_cast<double>(r) / (n_total - 1)) {
       cls = 3;  // worn pads let go: pad_failure
     }
+    if (options.missing > 0 &&
+        runner::UniformDraw(options.seed, c, j, kStreamMissing) < options.missing) {
+      ++summary.dropped;  // never flown (or not recorded): the row is missing
+      continue;
+    }
+    if (options.modeless && cls != 0) cls = kFailureClass;
     const int id = static_cast<int>(r) + 1;
     std::string trace_field;
     if (!options.traces_dir.empty() && !lapse) {

@@ -89,6 +89,7 @@ void AddSynthCommand(CLI::App& app, int* exit_code) {
     std::vector<std::string> effects;
     uint64_t seed = 1;
     double wear = 0;
+    calibration::SynthOptions lab;  // the base-model differences
   };
   auto o = std::make_shared<Opts>();
   auto* cmd = app.add_subcommand(
@@ -106,13 +107,27 @@ void AddSynthCommand(CLI::App& app, int* exit_code) {
       "wear x (place in the flight order / trials)");
   cmd->add_option("--out", o->out, "trials CSV to write")->required();
   cmd->add_option("--traces", o->traces, "also write a force trace per trial into this directory");
+  cmd->add_option("--perturb", o->lab.perturb,
+                  "a lab whose base model differs from the analyst's: perturb foam, truss, "
+                  "rebound, mass, limit-surface shape and wall by lognormal factors keyed by this "
+                  "seed (CALIBRATION.md lists them; printed on stderr)");
+  cmd->add_option("--perturb-scale", o->lab.perturb_scale,
+                  "multiplies every perturbation's spread (default 1)");
+  cmd->add_option("--scatter-scale", o->lab.scatter_scale,
+                  "the launcher's true scatter as a multiple of the design's stated scatter "
+                  "(0.7 or 1.3: misstated by 30%)");
+  cmd->add_flag("--modeless", o->lab.modeless,
+                "record outcomes as success/failure only (every non-success is `failure`)");
+  cmd->add_option("--missing", o->lab.missing, "drop each trial with this probability");
+  cmd->add_option("--trials", o->lab.trials_per_condition,
+                  "trials per condition (default: the design's)");
   cmd->callback([o, exit_code] {
     auto design = calibration::LoadDesign(o->design);
     if (!design.ok()) {
       *exit_code = Fail("synth", design.status());
       return;
     }
-    calibration::SynthOptions so;
+    calibration::SynthOptions so = o->lab;
     so.seed = o->seed;
     so.effects = o->effects;
     so.wear = o->wear;
@@ -122,11 +137,15 @@ void AddSynthCommand(CLI::App& app, int* exit_code) {
       *exit_code = Fail("synth", summary.status());
       return;
     }
+    for (const auto& [path, factor] : summary->factors)
+      std::fprintf(stderr, "perturbed %s x%.3f\n", path.c_str(), factor);
     std::printf("%s: %d trials (", o->out.c_str(), summary->trials);
-    for (int c = 0; c < calibration::kNumClasses; ++c) {
+    for (int c = 0; c < calibration::kNumObserved; ++c) {
+      if (c == calibration::kFailureClass && summary->by_class[static_cast<size_t>(c)] == 0) break;
       std::printf("%s%s %u", c ? ", " : "", calibration::ClassName(c),
                   summary->by_class[static_cast<size_t>(c)]);
     }
+    if (summary->dropped > 0) std::printf(", %d dropped", summary->dropped);
     std::printf(")%s\n", summary->traces
                              ? (", " + std::to_string(summary->traces) + " traces").c_str()
                              : "");
@@ -155,6 +174,9 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--threads", o->threads, "threads (default 2)");
   cmd->add_option("--candidates", o->candidates, "effects to try (default: the whole library)");
   cmd->add_option("--bootstrap", o->bootstrap, "parametric-bootstrap replicates (default 200)");
+  cmd->add_option("--lapse", o->lapse,
+                  "fix the lapse rate (share of trials failing outside the model) instead of "
+                  "fitting it; default: fitted, 0.01 for campaigns without failure modes");
   cmd->add_flag("--score-only", o->score_only,
                 "score the model as given (no fitting): deviance and log loss");
   cmd->add_flag(

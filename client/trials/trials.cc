@@ -45,7 +45,8 @@ bool ParseObserved(const std::string& s, Observed* o) {
   static const std::pair<const char*, Observed> kNames[] = {
       {"success", Observed::kSuccess}, {"no_latch", Observed::kNoLatch},
       {"jam", Observed::kJam},         {"pad_failure", Observed::kPadFailure},
-      {"slip", Observed::kSlip},       {"unknown_failure", Observed::kUnknownFailure}};
+      {"slip", Observed::kSlip},       {"unknown_failure", Observed::kUnknownFailure},
+      {"failure", Observed::kFailure}};
   for (const auto& [name, value] : kNames) {
     if (s == name) {
       *o = value;
@@ -71,6 +72,8 @@ const char* ObservedName(Observed o) {
       return "slip";
     case Observed::kUnknownFailure:
       return "unknown_failure";
+    case Observed::kFailure:
+      return "failure";
   }
   return "?";
 }

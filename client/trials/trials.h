@@ -13,7 +13,9 @@ namespace perch::trials {
 
 /// Observed outcomes: the model's outcomes except solver_error, plus unknown_failure (a
 /// failure whose mode was not recorded).
-enum class Observed { kSuccess, kNoLatch, kJam, kPadFailure, kSlip, kUnknownFailure };
+/// kFailure: the trial failed and its mode was not recorded (a success/failure-only campaign);
+/// kUnknownFailure: it failed for a reason outside the model (a launcher misfire, a lapse).
+enum class Observed { kSuccess, kNoLatch, kJam, kPadFailure, kSlip, kUnknownFailure, kFailure };
 const char* ObservedName(Observed o);
 
 struct Trial {

@@ -370,11 +370,13 @@ std::string RunCampaign(const Design& design, const SynthOptions& o, std::vector
           row.vt = vt;
           row.outcome = OutcomeName(r.outcome);
           if (r.outcome == Outcome::kSolverError) row.outcome = "unknown_failure";
-          if (o.modeless && r.outcome != Outcome::kSuccess) row.outcome = "unknown_failure";
           if (Rng(o.seed, Stream::kLapse, index).Uniform() < lapse) {
             row.outcome = "unknown_failure";  // a misfire or miss: outside the model
             ++stats->lapses;
           }
+          // Success/failure only: a lab that does not record modes cannot tell a misfire
+          // from a failure either (trials format: `failure`).
+          if (o.modeless && row.outcome != "success") row.outcome = "failure";
           if (Rng(o.seed, Stream::kMissing, index).Uniform() < o.missing) {
             ++stats->dropped;
             continue;

@@ -46,7 +46,7 @@ PY
 "$twin" synth --design "$design" --seed 1 --out "$work/m.csv" --modeless --trials 5 --missing 0.2 \
   --lapse 0 --effect pad_slip.max_travel=0.004 --scatter-scale 1.3 2>/dev/null || fail "options exit $?"
 outcomes=$(grep -v '^#' "$work/m.csv" | tail -n +2 | cut -d, -f8 | sort -u | tr '\n' ' ')
-[ "$outcomes" = "success unknown_failure " ] || fail "--modeless outcomes: $outcomes"
+[ "$outcomes" = "failure success " ] || fail "--modeless outcomes: $outcomes"
 rows=$(grep -v '^#' "$work/m.csv" | tail -n +2 | wc -l)
 { [ "$rows" -gt 250 ] && [ "$rows" -lt 330 ]; } || fail "--trials 5 --missing 0.2: $rows rows of 360"
 "$perch" calibrate --measured "$work/m.csv" --out "$work/score-m" --score-only --no-envelopes --quiet \

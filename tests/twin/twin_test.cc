@@ -354,7 +354,8 @@ TEST(TwinCampaign, OptionsDoWhatTheySay) {
   m.modeless = true;
   auto modeless = run(m);
   EXPECT_EQ(modeless["success"], base["success"]);
-  EXPECT_EQ(modeless["unknown_failure"], 360 - base["success"]);
+  EXPECT_EQ(modeless["failure"], 360 - base["success"]);
+  EXPECT_EQ(modeless["unknown_failure"], 0);
   SynthOptions l = o;
   l.lapse = 0.2;
   EXPECT_NEAR(run(l)["unknown_failure"], 72, 25);

@@ -1,5 +1,6 @@
 #include "worker/model/effects.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -99,6 +100,33 @@ class LimitScale final : public Effect {
   }
 };
 
+// --- spine_engagement ----------------------------------------------------------------------
+// n = spines spines, each engaged with p = 1 - exp(-d / engage_length) over the microspine
+// truss's drag d = 10 mm (Section II-F, Fig. 5: "dragged along the surface for
+// approximately 1 cm to engage reliably"); the number engaged k ~ Binomial(n, p) is drawn by
+// inverting its CDF at the trajectory's uniform u. Fig. 10's limit curve was measured with
+// the spines loaded after engaging (all sets holding); the pads then hold k/n of it: the
+// load fraction is counted n/k times (k = 0: the pads hold nothing).
+class SpineEngagement final : public Effect {
+ public:
+  static constexpr double kDrag = 0.010;  // m
+  std::string_view name() const override { return "spine_engagement"; }
+  bool random() const override { return true; }
+  void ApplyDraw(const ActiveEffect& a, double u, CompiledModel* m) const override {
+    const int n = std::max(1, static_cast<int>(std::lround(a.params[1])));
+    const double p = 1 - std::exp(-kDrag / a.params[0]);
+    // Inverse CDF of Binomial(n, p), summed from k = 0.
+    double pk = std::pow(1 - p, n), cdf = pk;
+    int k = 0;
+    while (u > cdf && k < n) {
+      pk *= (p / (1 - p)) * (n - k) / (k + 1.0);
+      ++k;
+      cdf += pk;
+    }
+    m->load_fraction_gain *= k > 0 ? static_cast<double>(n) / k : 1e6;
+  }
+};
+
 // --- peel_moment -------------------------------------------------------------------------
 // A pitched body pulls the pads with a moment about their edge; its effect on peeling is
 // modelled as the load fraction counted (1 + sensitivity |theta|) times, theta the body's
@@ -169,8 +197,10 @@ const LimitScale kLimitScale;
 const PeelMoment kPeelMoment;
 const RotorThrust kRotorThrust;
 const SensorMount kSensorMount;
-const Effect* const kRegistry[] = {&kPadSlip,    &kLatchBounce, &kTrussFriction, &kHuntCrossley,
-                                   &kLimitScale, &kPeelMoment,  &kRotorThrust,   &kSensorMount};
+const SpineEngagement kSpineEngagement;
+const Effect* const kRegistry[] = {&kPadSlip,      &kLatchBounce, &kTrussFriction,
+                                   &kHuntCrossley, &kLimitScale,  &kPeelMoment,
+                                   &kRotorThrust,  &kSensorMount, &kSpineEngagement};
 
 }  // namespace
 
@@ -254,8 +284,19 @@ EffectSet ConfigureEffects(const perch::v1::Effects& effects) {
     set.num_events += e->num_events();
     set.adds_energy = set.adds_energy || e->adds_energy();
     set.dynamic_gain = set.dynamic_gain || e->MaxLoadFractionGain(active) != 1.0;
+    set.random = set.random || e->random();
   }
   return set;
+}
+
+CompiledModel WithEffectDraws(const CompiledModel& m, double u) {
+  CompiledModel out = m;
+  if (!(u > 0 && u < 1)) u = 0.5;
+  for (int i = 0; i < m.effects.count; ++i) {
+    const ActiveEffect& a = m.effects.items[static_cast<size_t>(i)];
+    if (a.effect->random()) a.effect->ApplyDraw(a, u, &out);
+  }
+  return out;
 }
 
 }  // namespace perch::model

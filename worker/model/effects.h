@@ -43,6 +43,7 @@ struct EffectSet {
   bool adds_energy = false;   // true if any enabled effect can add mechanical energy
   int num_events = 0;         // total event functions
   bool dynamic_gain = false;  // some effect's LoadFractionGain depends on the state
+  bool random = false;        // some effect draws its parameters per trajectory (ApplyDraw)
 };
 
 /// What an effect's event does when its function crosses zero.
@@ -97,6 +98,11 @@ class Effect {
                           const Kinematics&, char* /*message*/, int /*cap*/) const {
     return true;
   }
+  /// True for effects whose physics is random per trajectory (spine_engagement): the
+  /// simulator calls ApplyDraw on a copy of the compiled model with the trajectory's own
+  /// uniform draw (Scenario::effect_uniform) before it runs.
+  virtual bool random() const { return false; }
+  virtual void ApplyDraw(const ActiveEffect&, double /*u*/, CompiledModel*) const {}
   /// True if the effect can add mechanical energy after the latch.
   virtual bool adds_energy() const { return false; }
   /// Filters the sensor columns of a trace sampled every `dt` seconds (effects that only
@@ -114,6 +120,10 @@ const Effect* FindEffect(std::string_view name);
 /// Builds the set of enabled effects. Throws std::invalid_argument if more than
 /// EffectSet::kMax are enabled.
 EffectSet ConfigureEffects(const perch::v1::Effects& effects);
+
+/// A copy of `m` with every random effect's draw applied for uniform `u` in (0, 1) (a
+/// negative `u`, no draw: the median, 0.5).
+CompiledModel WithEffectDraws(const CompiledModel& m, double u);
 
 /// The Effects message field of an effect (by its name), or nullptr.
 const google::protobuf::FieldDescriptor* EffectField(std::string_view name);

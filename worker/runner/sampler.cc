@@ -13,6 +13,8 @@ constexpr uint32_t kStreamNormalVelocity = 0;
 constexpr uint32_t kStreamTangentialVelocity = 1;
 constexpr uint32_t kStreamPitch = 2;
 constexpr uint32_t kFirstParameterStream = 3;
+// Random effects' per-trajectory draw (spine_engagement): far above the parameter streams.
+constexpr uint32_t kStreamEffect = 0x10000;
 constexpr double kMinNormalVelocity = 0.01;  // m/s: the launcher always fires at the surface
 
 // Standard normal CDF and its inverse.
@@ -83,6 +85,7 @@ sim::Scenario Sampler::DrawScenario(const CellInfo& cell, uint32_t c, uint32_t s
     sc.pitch_deg = TruncatedNormal(UniformDraw(seed_, c, sample, kStreamPitch), cell.pitch,
                                    scatter_.pitch(), -80, 80);
   }
+  sc.effect_uniform = UniformDraw(seed_, c, sample, kStreamEffect);
   return sc;
 }
 

@@ -715,12 +715,20 @@ Simulator::Simulator() : impl_(std::make_unique<Impl>()) {}
 Simulator::~Simulator() = default;
 
 Result Simulator::Run(const CompiledModel& model, const Scenario& scenario) {
+  if (model.effects.random) {  // random effects: this trajectory's draw, on a copy
+    return impl_->Simulate(model::WithEffectDraws(model, scenario.effect_uniform), scenario,
+                           nullptr, 0);
+  }
   return impl_->Simulate(model, scenario, nullptr, 0);
 }
 
 Result Simulator::RunWithTrace(const CompiledModel& model, const Scenario& scenario,
                                TraceSink* sink, double dt) {
   if (!(dt > 0)) throw std::invalid_argument("trace interval must be > 0");
+  if (model.effects.random) {
+    return impl_->Simulate(model::WithEffectDraws(model, scenario.effect_uniform), scenario, sink,
+                           dt);
+  }
   return impl_->Simulate(model, scenario, sink, dt);
 }
 

@@ -40,6 +40,9 @@ struct Scenario {
   double tangential_velocity = 0;  // m/s along the surface, + up-slope
   double pitch_deg = 0;            // body misalignment to the surface
   double pitch_rate_deg = 0;       // deg/s
+  /// The trajectory's uniform draw for random effects (spine_engagement), from the
+  /// sampler's stream keyed (seed, point, sample); < 0: none (the median is used).
+  double effect_uniform = -1;
 };
 
 /// One sample of a trajectory for --trace output.

@@ -55,10 +55,16 @@ TEST(FitTest, RecoversAHiddenParameter) {
   Predictor model({model::PaperModel()}, conditions, scatter, 12, 32, 2);
   Fitter fitter(&model, &*observed);
   const Candidate base = BaselineCandidate(model::PaperModel());
-  auto b = fitter.Fit(base, {base.params[0].start, base.params[1].start}, nullptr, false, 10);
+  FitOptions nuisance_only;
+  nuisance_only.screen = false;
+  nuisance_only.max_evaluations = 10;
+  auto b = fitter.Fit(base, {base.params[0].start, base.params[1].start}, nullptr, nuisance_only);
   ASSERT_TRUE(b.ok());
   std::vector<double> start = {c.params[0].start, b->values[0], b->values[1]};
-  auto f = fitter.Fit(c, start, nullptr, true, 25, b->log_likelihood);
+  FitOptions fo;
+  fo.max_evaluations = 25;
+  fo.screen_reference = b->log_likelihood;
+  auto f = fitter.Fit(c, start, nullptr, fo);
   ASSERT_TRUE(f.ok());
   EXPECT_NEAR(f->values[0], 0.003, 0.25 * 0.003);
   EXPECT_GT(f->log_likelihood, b->log_likelihood + 20);
@@ -67,6 +73,69 @@ TEST(FitTest, RecoversAHiddenParameter) {
   EXPECT_LE(lo, f->values[0]);
   EXPECT_GE(hi, f->values[0]);
   EXPECT_LT(hi / lo, 2.0);
+}
+
+TEST(FitTest, StackedCandidatesKeepEarlierEffectsAndTheNuisanceLast) {
+  const auto base = model::PaperModel();
+  const Candidate one = EffectCandidate("pad_slip", base);
+  const Candidate two = StackCandidate(one, "truss_friction");
+  EXPECT_EQ(two.label(), "pad_slip+truss_friction");
+  EXPECT_EQ(two.newest(), "truss_friction");
+  ASSERT_EQ(two.num_effect_params, 2);
+  EXPECT_EQ(two.newest_param, 1);
+  EXPECT_EQ(two.params[0].name, "pad_slip.max_travel");
+  EXPECT_EQ(two.params[1].name, "truss_friction.force");
+  EXPECT_EQ(two.params[2].name, "wall.stiffness");
+  const std::vector<double> v = StackValues(one, {0.005, 2e4, 30}, two);
+  ASSERT_EQ(v.size(), 4u);
+  EXPECT_EQ(v[0], 0.005);
+  EXPECT_EQ(v[1], two.params[1].start);  // the new effect at its typical value
+  EXPECT_EQ(v[2], 2e4);
+  EXPECT_EQ(v[3], 30);
+  const ModelPatch patch = two.Patch(v);
+  EXPECT_EQ(patch.enable, (std::vector<std::string>{"pad_slip", "truss_friction"}));
+}
+
+// Convergence: the search, restarted until a restart gains < 0.25, ends where another
+// seed's optimum does not score better on this seed's likelihood. The data come from a
+// base model the fit does not have (foam 15% stiffer, rebound spring 10% softer), so the
+// optimum is not a point of the candidate family: the situation of real data.
+TEST(FitTest, FitsConvergeAnotherSeedsOptimumDoesNotImprove) {
+  std::vector<Condition> conditions;
+  for (double vn : {1.0, 1.4, 1.8, 2.2, 2.6}) {
+    for (double vt : {0.0, 0.5}) {
+      Condition k;
+      k.configuration = "vertical";
+      k.normal_velocity = vn;
+      k.tangential_velocity = vt;
+      conditions.push_back(k);
+    }
+  }
+  perch::v1::LauncherScatter scatter;
+  scatter.set_normal_velocity(0.05);
+  scatter.set_tangential_velocity(0.05);
+  perch::v1::Model lab = model::PaperModel();
+  lab.mutable_foam()->set_stiffness(lab.foam().stiffness() * 1.15);
+  lab.mutable_rebound()->set_stiffness(lab.rebound().stiffness() * 0.9);
+  const Candidate c = EffectCandidate("pad_slip", model::PaperModel());
+  Predictor data({lab}, conditions, scatter, 21, 40, 2);
+  auto observed = data.Predict(c.Patch({0.004, 1e4, lab.wall().normal_damping()}));
+  ASSERT_TRUE(observed.ok());
+  Predictor a({model::PaperModel()}, conditions, scatter, 22, 24, 2);
+  Predictor b({model::PaperModel()}, conditions, scatter, 23, 24, 2);
+  Fitter fa(&a, &*observed), fb(&b, &*observed);
+  FitOptions fo;
+  auto xa = fa.Fit(c, Starts(c), nullptr, fo);
+  auto xb = fb.Fit(c, Starts(c), nullptr, fo);
+  ASSERT_TRUE(xa.ok());
+  ASSERT_TRUE(xb.ok());
+  auto cross = fa.Evaluate(c, xb->values, nullptr);
+  ASSERT_TRUE(cross.ok());
+  EXPECT_LE(cross->log_likelihood, xa->log_likelihood + fo.restart_tolerance);
+  // And a search restarted from the other optimum does not find much more either.
+  auto again = fa.Fit(c, xb->values, nullptr, fo);
+  ASSERT_TRUE(again.ok());
+  EXPECT_LE(again->log_likelihood, xa->log_likelihood + 1.0);
 }
 
 }  // namespace

@@ -61,5 +61,22 @@ TEST(LikelihoodTest, SubsetsSelectConditions) {
               Deviance(obs, pred, 64, 0, &first) + Deviance(obs, pred, 64, 0, &second), 1e-9);
 }
 
+// A `failure` (mode not recorded) is scored as any failure: log(1 - q_success), so a
+// success/failure-only campaign scores what a moded one scores after coarsening.
+TEST(LikelihoodTest, AnUnrecordedFailureCountsAsAnyFailureMode) {
+  const Counts pred = C(40, 12, 12);
+  Counts modeless{};
+  modeless[0] = 7;
+  modeless[kFailureClass] = 3;
+  const Probabilities q = ClassProbabilities(pred, 64, 0.01);
+  const double ll = LogLikelihood({modeless}, {pred}, 64, 0.01);
+  EXPECT_NEAR(ll, 7 * std::log(q[0]) + 3 * std::log(1 - q[0]), 1e-12);
+  // The binomial deviance of 7 of 10 at q[0].
+  const double d = Deviance({modeless}, {pred}, 64, 0.01);
+  EXPECT_NEAR(d, 2 * (7 * std::log(0.7 / q[0]) + 3 * std::log(0.3 / (1 - q[0]))), 1e-9);
+  // Recording the modes can only add information: the moded log-likelihood is lower.
+  EXPECT_LT(LogLikelihood({C(7, 2, 1)}, {pred}, 64, 0.01), ll);
+}
+
 }  // namespace
 }  // namespace perch::calibration

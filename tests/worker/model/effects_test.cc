@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
 
 #include "perch/v1/options.pb.h"
@@ -124,6 +125,49 @@ TEST(EffectsTest, EveryOutcomeEffectLeavesItsSignature) {
   // sensor_mount: outcomes unchanged.
   const Tally sm = Grid(WithEffect("sensor_mount"), 90, 0);
   for (int o = 0; o < 7; ++o) EXPECT_EQ(sm.count[o], base.count[o]) << o;
+}
+
+// spine_engagement: the number of engaged spines follows Binomial(n, 1 - exp(-10 mm / L))
+// over the trajectory's uniform draw, and on the microspine gripper at the paper's 17/20
+// condition (v_n 1.5, v_t 0.2 m/s) it turns a sure perch into a chance one.
+TEST(EffectsTest, SpineEngagementDrawsTheEngagedSpinesPerTrajectory) {
+  perch::v1::Model m = WithEffect("spine_engagement");
+  ASSERT_TRUE(ApplyGripperPreset("microspine", m.mutable_gripper()).ok());
+  const CompiledModel cm = Compile(m);
+  ASSERT_TRUE(cm.effects.random);
+  const double n = m.effects().spine_engagement().spines();
+  const double p = 1 - std::exp(-0.010 / m.effects().spine_engagement().engage_length());
+  // Mean engaged share over a fine grid of u: k / n = 1 / gain.
+  double mean = 0;
+  const int grid = 4000;
+  for (int i = 0; i < grid; ++i) {
+    const CompiledModel d = WithEffectDraws(cm, (i + 0.5) / grid);
+    mean += 1.0 / d.load_fraction_gain / grid;
+  }
+  EXPECT_NEAR(mean, p, 0.01) << "n " << n;
+  EXPECT_EQ(WithEffectDraws(cm, 1 - 1e-12).load_fraction_gain, cm.load_fraction_gain);  // all
+  // Perching rate at the 17/20 condition over draws, for spines that catch one time in two
+  // over the drag (engage_length 14.4 mm): below the model's sure 1, above 1/2. (At the
+  // typical 8 mm, p = 0.71, the pads hold enough at 1.5 m/s in all but ~1% of trials.)
+  m.mutable_effects()->mutable_spine_engagement()->set_engage_length(0.010 / std::log(2.0));
+  const CompiledModel half = Compile(m);
+  sim::Simulator s;
+  perch::v1::Model plain = PaperModel();
+  ASSERT_TRUE(ApplyGripperPreset("microspine", plain.mutable_gripper()).ok());
+  const CompiledModel base = Compile(plain);
+  int ok = 0, ok_base = 0;
+  const int trials = 200;
+  for (int i = 0; i < trials; ++i) {
+    sim::Scenario sc;
+    sc.normal_velocity = 1.5;
+    sc.tangential_velocity = 0.2;
+    sc.effect_uniform = (i + 0.5) / trials;
+    ok += s.Run(half, sc).outcome == Outcome::kSuccess;
+    ok_base += s.Run(base, sc).outcome == Outcome::kSuccess;
+  }
+  EXPECT_EQ(ok_base, trials);
+  EXPECT_LT(ok, trials * 0.97);
+  EXPECT_GT(ok, trials / 2);
 }
 
 TEST(EffectsTest, SensorMountLagsAndRingsButKeepsTheStaticForce) {
