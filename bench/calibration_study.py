@@ -156,7 +156,7 @@ def cases_from(a, lib):
                 for e in a.effects:
                     p = lib[e]["parameters"][0]
                     for s in a.strengths:
-                        v = strength_value(e, p["typical"], p["min"], p["max"], s)
+                        v = strength_value(e, p["typical"], p["range"][0], p["range"][1], s)
                         cases.append(dict(base, label=f"{tag}-{e}-x{s:g}", effect=e,
                                           param=p["name"], value=v, strength=s, seeds=a.seeds))
             if not a.no_null:
@@ -199,7 +199,7 @@ def main():
             if effect:
                 p = lib[effect]["parameters"][0]
                 c.update(effect=effect, param=p["name"], strength=1.0,
-                         value=strength_value(effect, p["typical"], p["min"], p["max"], 1.0),
+                         value=strength_value(effect, p["typical"], p["range"][0], p["range"][1], 1.0),
                          label=f"{source}-shipped-{effect}-x1")
             else:
                 c["label"] = f"{source}-shipped-null"

@@ -138,7 +138,11 @@ struct Verdict {
   std::vector<const Scored*> rivals;  // the ambiguous step's
 };
 
-Verdict Decide(const Scored& baseline, const std::vector<Step>& steps, double alpha) {
+// `explains`: when no effect beats a baseline that does not fit, the first step's
+// candidates that would make the model fit (bootstrap p >= alpha) although none wins by the
+// margin a name needs: what the data can honestly support is "a discrepancy, one of these".
+Verdict Decide(const Scored& baseline, const std::vector<Step>& steps, double alpha,
+               const std::vector<const Scored*>& explains) {
   Verdict v;
   v.final = &baseline;
   std::vector<std::string> names;
@@ -170,6 +174,19 @@ Verdict Decide(const Scored& baseline, const std::vector<Step>& steps, double al
     if (!v.rivals.empty()) {
       v.verdict = "ambiguous";
       v.reason = last->reason + "; the separating trials below would tell them apart";
+    } else if (!v.fits && explains.size() >= 2) {
+      v.verdict = "ambiguous";
+      v.rivals = explains;
+      std::string list;
+      for (const Scored* e : explains) list += (list.empty() ? "" : ", ") + e->candidate.newest();
+      v.reason = "the baseline does not fit (bootstrap goodness-of-fit p " + p_text +
+                 "): a discrepancy that " + std::to_string(explains.size()) +
+                 " library effects each explain (" + list +
+                 ": with any of them the model fits), but none beats the baseline by the margin "
+                 "a name needs with " +
+                 std::to_string(static_cast<int>(baseline.fit.predicted.size())) +
+                 " condition(s) (" + last->reason +
+                 "); the separating trials below would tell them apart";
     } else if (!v.fits) {
       v.verdict = "unexplained";
       v.reason = "the baseline does not fit (bootstrap goodness-of-fit p " + p_text +
@@ -268,12 +285,16 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   ctx.fitter = &fitter;
   ctx.fold_fitter = &fold_fitter;
   ctx.pool = &pool;
+  // Budgets (CALIBRATION.md, "Explain"): a first fit of every candidate without restarts;
+  // the few that could win polished with restarts until one gains < 0.25; fold refits with
+  // one restart.
   ctx.fit_options.max_evaluations = 30;
-  ctx.fit_options.max_restarts = 1;
-  ctx.polish_options.max_evaluations = 40;
+  ctx.fit_options.max_restarts = 0;
+  ctx.polish_options.max_evaluations = 30;
   ctx.polish_options.max_restarts = 3;
   ctx.fold_options.max_evaluations = 30;
   ctx.fold_options.max_restarts = 1;
+  ctx.rules.max_held_out = 2;
   ctx.bootstrap = o.bootstrap;
   ctx.seed = o.seed;
   ctx.log = log;
@@ -327,7 +348,18 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   if (!steps_or.ok()) return steps_or.status();
   std::vector<Step> steps = std::move(steps_or).value();
   timing["stepwise selection"] = Seconds(t0);
-  Verdict v = Decide(baseline, steps, ctx.rules.gof_alpha);
+  // A discrepancy nothing explains by a clear margin: which candidates would explain it.
+  std::vector<const Scored*> explains;
+  if (!steps.empty() && steps[0].outcome == "none" && baseline.gof->p < ctx.rules.gof_alpha) {
+    int checked = 0;
+    for (auto& s : steps[0].tried) {
+      if (checked == 8 || baseline.aicc - s.aicc <= 0) break;
+      PERCH_RETURN_IF_ERROR(sel.Gof(&s));
+      if (s.gof->p >= ctx.rules.gof_alpha) explains.push_back(&s);
+      ++checked;
+    }
+  }
+  Verdict v = Decide(baseline, steps, ctx.rules.gof_alpha, explains);
   Scored after = *v.final;
   log("verdict: " + v.verdict + ": " + v.reason);
 
@@ -450,6 +482,11 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
       sj["gap"] = gap(a);
       sj["gof_p"] = a.gof ? Num(a.gof->p) : json(nullptr);
     }
+    if (k == 0 && !explains.empty()) {
+      json e = json::array();
+      for (const Scored* x : explains) e.push_back(x->candidate.newest());
+      sj["would_explain"] = e;
+    }
     if (st.outcome == "ambiguous") {
       json r = json::array();
       for (int i : st.rivals) r.push_back(st.tried[static_cast<size_t>(i)].candidate.newest());
@@ -505,7 +542,7 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
                  ra = DevianceResidual(d.observed[i][0], n, pa);
     int lo = 0, hi = 0;
     double mp = 0;
-    PredictiveInterval(*posterior, M, i, n, &lo, &hi, &mp);
+    PredictiveInterval(*posterior, M, i, n, &lo, &hi, &mp, chat);
     cells.push_back({{"configuration", c.configuration},
                      {"normal_velocity", c.normal_velocity},
                      {"tangential_velocity", c.tangential_velocity},

@@ -66,7 +66,10 @@ ModelPatch Candidate::Patch(const std::vector<double>& values) const {
 // Nuisance ranges: Section III-B tuned k_w and b_w to the force data; we let the fit move
 // them over a factor 2 in stiffness and +-40% in damping around the model's values (the
 // paper's 1e4 N/m and our 27 N s/m, ASSUMPTIONS.md), wide enough to absorb a mis-tuned
-// wall, narrow enough that the wall cannot impersonate every effect.
+// wall, narrow enough that the wall cannot impersonate every effect. (Foam damping and
+// stiffness as further nuisance parameters were tried on a twin campaign whose lab foam
+// absorbs ~30% more than Table I's: the fold fits left them at their start and the false
+// truss_friction name stayed, at 15% more evaluations; CALIBRATION.md, measured limits.)
 std::vector<FreeParameter> NuisanceParameters(const perch::v1::Model& base) {
   const double k = base.wall().stiffness(), b = base.wall().normal_damping();
   return {Make("wall.stiffness", {"wall.stiffness"}, k / 2, k * 2, k, "N/m"),

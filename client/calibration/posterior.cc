@@ -85,14 +85,17 @@ StatusOr<PosteriorDraws> SamplePosterior(Fitter* fitter, const Scored& s, double
 }
 
 void PredictiveInterval(const PosteriorDraws& p, int samples, size_t i, uint32_t n, int* lo,
-                        int* hi, double* mean_p) {
+                        int* hi, double* mean_p, double dispersion) {
+  const double inv = 1.0 / (samples + 2) +
+                     (n > 1 ? std::max(0.0, dispersion - 1) / (n - 1.0) : 0.0);
+  const double kappa = std::max(1e-3, 1.0 / inv - 1);
   std::vector<double> pmf(n + 1, 0.0);
   double mp = 0;
   for (size_t j = 0; j < p.draws.size(); ++j) {
     const double q =
         std::clamp(ClassProbabilities(p.predicted[j][i], samples, p.lapse[j])[0], 1e-6, 1 - 1e-6);
     mp += q;
-    const double a = (samples + 1) * q, b = (samples + 1) * (1 - q);
+    const double a = kappa * q, b = kappa * (1 - q);
     // Beta-binomial pmf by the ratio recursion P(k+1)/P(k) = (n-k)(k+a) / ((k+1)(n-k-1+b)).
     std::vector<double> f(n + 1);
     f[0] = 1;

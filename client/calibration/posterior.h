@@ -13,8 +13,9 @@
 // per proposal.
 //
 // Posterior-predictive counts: for n new trials at a condition, the mixture over the draws
-// of beta-binomials BB(n, (M + 1) q_j, (M + 1)(1 - q_j)), q_j the draw's success
-// probability from M samples (the beta carries the Monte Carlo error of q_j).
+// of beta-binomials BB(n, k q_j, k (1 - q_j)), q_j the draw's success probability from M
+// samples; the concentration k carries the Monte Carlo error of q_j (k = M + 1 for a model
+// that fits) and, for one that does not, the overdispersion c-hat (PredictiveInterval).
 #pragma once
 
 #include <vector>
@@ -35,7 +36,11 @@ StatusOr<PosteriorDraws> SamplePosterior(Fitter* fitter, const Scored& s, double
                                          int proposals, int draws, uint64_t seed);
 
 /// Central 95% interval [lo, hi] of the success count of `n` new trials at condition `i`.
+/// `dispersion` c-hat >= 1 widens it for a model that still misfits: the beta's
+/// concentration k is set so that 1 / (k + 1) = 1 / (M + 2) + (c-hat - 1) / (n - 1), i.e. the
+/// count's variance is about c-hat times the binomial one (quasi-likelihood overdispersion)
+/// plus the Monte Carlo error of q_j.
 void PredictiveInterval(const PosteriorDraws& p, int samples, size_t i, uint32_t n, int* lo,
-                        int* hi, double* mean_p);
+                        int* hi, double* mean_p, double dispersion = 1);
 
 }  // namespace perch::calibration

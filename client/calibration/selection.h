@@ -18,7 +18,7 @@
 //   - `ambiguous` otherwise (two candidates the data cannot separate, or two criteria that
 //     disagree), with the rivals; the search stops;
 //   - `none` when nothing beats the current model; the search stops.
-// Every candidate is first fitted with one restart; the few that could win are polished to
+// Every candidate is first fitted without restarts; the few that could win are polished to
 // convergence (restarts until one gains < 0.25 log-likelihood) before they are compared.
 // The search also stops when the current model fits (bootstrap p >= 0.01) or after three
 // added effects.
@@ -44,7 +44,7 @@ struct SelectionRules {
   double held_out_disagreement = 2;
   double gof_alpha = 0.01;
   int max_steps = 3;
-  int max_held_out = 3;  // candidates per step given the (costly) held-out refits
+  int max_held_out = 2;  // candidates per step given the (costly) held-out refits
 };
 
 /// One fitted model and everything judged about it.

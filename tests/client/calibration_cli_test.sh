@@ -59,14 +59,16 @@ out=$("$perch" calibrate --measured "$tmp/bad.csv" --out "$tmp/bad-out" 2>&1); r
   --out "$tmp/trials.csv" >/dev/null || fail "synth"
 "$perch" calibrate --measured "$tmp/trials.csv" --out "$tmp/cal" --samples 48 --quiet \
   --candidates latch_bounce truss_friction limit_scale >"$tmp/cal.txt" 2>&1 || fail "calibrate: $(cat "$tmp/cal.txt")"
-for f in calibration.json report.md model.yaml discrepancy.png discrepancy.svg \
-         envelope-before/envelope.csv envelope-after/envelope.csv envelope-after/envelope.png; do
+for f in calibration.json report.md model.yaml discrepancy.png discrepancy.svg predictive.csv \
+         posterior/draw-0.yaml envelope-before/envelope.csv envelope-after/envelope.csv envelope-after/envelope.png; do
   [ -s "$tmp/cal/$f" ] || fail "calibrate did not write $f"
 done
 python3 - "$tmp/cal/calibration.json" <<'PY' && ok "calibrate names latch_bounce (max_speed within 25% of 1.8) and the held-out gap shrinks" || fail "calibrate result: $(head -c 600 "$tmp/cal/calibration.json")"
 import json, sys
 j = json.load(open(sys.argv[1]))
 assert j["verdict"] == "named" and j["effect"] == "latch_bounce", (j["verdict"], j["effect"])
+assert j["effects"][0] == "latch_bounce" and j["steps"][0]["outcome"] == "added", j["steps"]
+assert 0 < j["steps"][0]["share_of_discrepancy"] <= 1
 p = {x["name"]: x for x in j["parameters"]}["latch_bounce.max_speed"]
 assert abs(p["value"] - 1.8) / 1.8 < 0.25, p
 lo, hi = p["interval95"]
@@ -117,11 +119,50 @@ python3 - "$tmp/slow/calibration.json" <<'PY' && ok "slow-only campaign: ambiguo
 import json, sys
 j = json.load(open(sys.argv[1]))
 assert j["verdict"] == "ambiguous", j["verdict"]
-assert "truss_friction" in j["effect"] and len(j["effect"]) == 2, j["effect"]
+assert "truss_friction" in j["effect"] and len(j["effect"]) >= 2, j["effect"]
 s = j["separating_trials"]
 assert len(s) >= 3 and all(x["trials_to_separate"] >= 5 for x in s)
 assert max(x["normal_velocity"] for x in s) > 1.2 and s[0]["total_variation"] > 0.3, s
 PY
-grep -q "Trials that would separate the two" "$tmp/slow/report.md" || fail "report lacks separating trials"
+grep -q "Trials that would separate the rivals" "$tmp/slow/report.md" || fail "report lacks separating trials"
+
+# --- the paper's 17/20: one condition, modes not recorded ---------------------------------
+ex="$src/client/examples/microspine-17-of-20"
+"$perch" calibrate --measured "$ex/trials.csv" --scatter 0.15 0.1 5 --out "$tmp/m17" --quiet \
+  --no-envelopes >"$tmp/m17.txt" 2>&1 || fail "calibrate 17/20: $(cat "$tmp/m17.txt")"
+python3 - "$tmp/m17/calibration.json" <<'PY' && ok "17/20: a discrepancy (baseline p < 0.01, lapse fixed, predictive interval widened by the misfit), ambiguous among candidates incl. spine_engagement, separating trials beyond the flown speed" || fail "17/20: $(head -c 400 "$tmp/m17/calibration.json")"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["before"]["gof_p"] < 0.01, j["before"]["gof_p"]
+assert j["lapse_policy"].startswith("fixed at 0.01"), j["lapse_policy"]
+assert 0.1 < j["lapse_alone"] < 0.2, j["lapse_alone"]
+# 20 trials cannot carry a name (no candidate can gain 6 AICc on one condition), but they
+# do say something: a discrepancy, and which effects would explain it.
+assert j["verdict"] == "ambiguous", j["verdict"]
+assert "spine_engagement" in j["effect"] and len(j["effect"]) >= 2, j["effect"]
+assert j["steps"][0]["would_explain"] == j["effect"]
+assert len(j["separating_trials"]) >= 3
+assert max(t["normal_velocity"] for t in j["separating_trials"]) > 1.6
+cell = j["cells"][0]
+lo, hi = cell["predicted_k95"]
+# The model says 0.98 but misfits: its predictive interval for 20 new trials is widened by
+# the dispersion until it holds what was seen.
+assert cell["n"] == 20 and cell["p_before"] > 0.95 and lo <= 17 <= hi <= 20, cell
+PY
+
+# --- a success/failure-only campaign from the independent twin ---------------------------
+twin="$(dirname "$perch")/perch-twin"
+"$twin" synth --design "$tmp/design.yaml" --seed 3 --perturb 3 --modeless \
+  --effect latch_bounce.max_speed=1.8 --out "$tmp/modeless.csv" 2>/dev/null || fail "twin synth modeless"
+grep -q ",failure," "$tmp/modeless.csv" && ! grep -q ",no_latch," "$tmp/modeless.csv" || fail "modeless campaign has modes"
+"$perch" calibrate --measured "$tmp/modeless.csv" --out "$tmp/ml" --samples 48 --quiet --no-envelopes \
+  --candidates latch_bounce truss_friction limit_scale >/dev/null 2>&1 || fail "calibrate modeless"
+python3 - "$tmp/ml/calibration.json" <<'PY' && ok "modeless twin campaign: lapse fixed, latch_bounce named from success/failure alone" || fail "modeless: $(head -c 300 "$tmp/ml/calibration.json")"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["lapse_policy"].startswith("fixed"), j["lapse_policy"]
+assert j["verdict"] == "named" and j["effects"][0] == "latch_bounce", (j["verdict"], j["effects"])
+assert j["gap_after"] < j["gap_before"]
+PY
 
 finish "calibration cli"
