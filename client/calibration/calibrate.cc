@@ -590,6 +590,19 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
         cfg->set_gripper(d.model_grippers[static_cast<size_t>(c.model)]);
       }
     }
+    // A campaign at one or few speeds (the 17/20) gets an envelope around them: at least
+    // 1.5 m/s of v_n and three v_t rows, so the map shows where the measured points sit.
+    if (vn_hi - vn_lo < 1.5) {
+      const double mid = (vn_lo + vn_hi) / 2;
+      vn_lo = std::max(0.2, mid - 0.75);
+      vn_hi = vn_lo + 1.5;
+    }
+    if (vts.size() == 1) {
+      const double vt = *vts.begin();
+      vts.insert(vt + 0.2);
+      if (vt >= 0.2) vts.insert(vt - 0.2);
+      else vts.insert(vt + 0.4);
+    }
     sweep.mutable_normal_velocity()->set_min(vn_lo);
     sweep.mutable_normal_velocity()->set_max(vn_hi);
     sweep.mutable_normal_velocity()->set_count(16);

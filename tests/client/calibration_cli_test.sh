@@ -153,16 +153,18 @@ PY
 # --- a success/failure-only campaign from the independent twin ---------------------------
 twin="$(dirname "$perch")/perch-twin"
 "$twin" synth --design "$tmp/design.yaml" --seed 3 --perturb 3 --modeless \
-  --effect latch_bounce.max_speed=1.8 --out "$tmp/modeless.csv" 2>/dev/null || fail "twin synth modeless"
+  --effect pad_slip.max_travel=0.004 --out "$tmp/modeless.csv" 2>/dev/null || fail "twin synth modeless"
 grep -q ",failure," "$tmp/modeless.csv" && ! grep -q ",no_latch," "$tmp/modeless.csv" || fail "modeless campaign has modes"
 "$perch" calibrate --measured "$tmp/modeless.csv" --out "$tmp/ml" --samples 48 --quiet --no-envelopes \
-  --candidates latch_bounce truss_friction limit_scale >/dev/null 2>&1 || fail "calibrate modeless"
-python3 - "$tmp/ml/calibration.json" <<'PY' && ok "modeless twin campaign: lapse fixed, latch_bounce named from success/failure alone" || fail "modeless: $(head -c 300 "$tmp/ml/calibration.json")"
+  --candidates pad_slip truss_friction limit_scale >/dev/null 2>&1 || fail "calibrate modeless"
+python3 - "$tmp/ml/calibration.json" <<'PY' && ok "modeless twin campaign (no slip outcome to give it away): lapse fixed, pad_slip named from success/failure alone" || fail "modeless: $(head -c 300 "$tmp/ml/calibration.json")"
 import json, sys
 j = json.load(open(sys.argv[1]))
 assert j["lapse_policy"].startswith("fixed"), j["lapse_policy"]
-assert j["verdict"] == "named" and j["effects"][0] == "latch_bounce", (j["verdict"], j["effects"])
-assert j["gap_after"] < j["gap_before"]
+assert j["verdict"] == "named" and j["effects"][0] == "pad_slip", (j["verdict"], j["effects"])
+p = {x["name"]: x for x in j["parameters"]}["pad_slip.max_travel"]
+assert abs(p["value"] - 0.004) / 0.004 < 0.5, p
+assert j["gap_after"] < 0.6 * j["gap_before"], (j["gap_before"], j["gap_after"])
 PY
 
 finish "calibration cli"
