@@ -121,7 +121,7 @@ def run_case(case, seed, work, samples, threads, coverage):
     r["sensor_mount_named"] = "sensor_mount" in named
     if coverage:
         fresh = os.path.join(d, "fresh.csv")
-        synth(case, seed + 100000, fresh)  # the same lab, new trials
+        synth(dict(case, lab=case.get("lab", seed)), seed + 100000, fresh)  # same lab, new trials
         obs = {}
         for line in open(fresh):
             if line.startswith("#") or line.startswith("trial,"):

@@ -75,7 +75,8 @@ Status WriteReport(const json& j, const std::string& dir) {
                 : "**Misfit remains**: the effect explains part of the discrepancy; the rest is "
                   "located below (\"Remaining misfit\").\n\n");
   out << "Lapse rate: " << j["lapse_policy"].get<std::string>()
-      << "; a lapse alone (every failure a misfire) would need " << Num(j["lapse_alone"], 3)
+      << "; a lapse alone (every failure a misfire) would need "
+      << (j["lapse_alone"].get<double>() >= 0.499 ? "more than 0.5" : Num(j["lapse_alone"], 3))
       << ".\n\n";
   if (!j["parameters"].empty()) {
     out << "| parameter | fitted | 95% interval | unit |\n|---|---|---|---|\n";
