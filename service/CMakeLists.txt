@@ -19,7 +19,9 @@ add_library(perch_store STATIC store/store.cc)
 target_include_directories(perch_store PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_store PUBLIC perch_runner perch_proto SQLite::SQLite3)
 
-add_library(perch_coordinator STATIC coordinator/coordinator.cc coordinator/metrics.cc)
+add_library(perch_coordinator STATIC coordinator/coordinator.cc coordinator/coordinator_scheduling.cc
+            coordinator/coordinator_results.cc coordinator/coordinator_requests.cc
+            coordinator/metrics.cc)
 target_include_directories(perch_coordinator PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_coordinator PUBLIC perch_store perch_transport perch_runner
                       spdlog::spdlog)

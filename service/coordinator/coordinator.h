@@ -9,6 +9,10 @@
 // and counted, never stored. A store failure (full disk, read-only file) stops new work and
 // keeps received results in memory until they can be stored.
 //
+// One class, its implementation split by seam: coordinator.cc (start, the loop, store
+// errors, metrics), coordinator_scheduling.cc (workers, assignments, deadlines, re-issues),
+// coordinator_results.cc (result intake and storing), coordinator_requests.cc (clients).
+//
 // Thread-safety: not thread-safe; metrics() may be read by another thread via snapshot().
 #pragma once
 

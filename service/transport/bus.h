@@ -96,6 +96,9 @@ StatusOr<std::string> LoadDdsConfig(const std::string& path);
 /// The domain id: `flag` if >= 0, else $PERCH_DDS_DOMAIN, else 0.
 uint32_t ResolveDomain(int flag);
 
+/// A worker or client id as written in logs, partitions and the store: 16 lower-case hex digits.
+std::string HexId(uint64_t id);
+
 /// Partition of a worker's assignments.
 std::string WorkerPartition(uint64_t worker_id);
 

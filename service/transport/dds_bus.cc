@@ -362,11 +362,13 @@ uint32_t ResolveDomain(int flag) {
   return 0;
 }
 
-std::string WorkerPartition(uint64_t worker_id) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "w-%016llx", static_cast<unsigned long long>(worker_id));
+std::string HexId(uint64_t id) {
+  char buf[20];
+  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(id));
   return buf;
 }
+
+std::string WorkerPartition(uint64_t worker_id) { return "w-" + HexId(worker_id); }
 
 uint64_t RandomId() {
   std::random_device rd;
