@@ -5,8 +5,9 @@
 //
 // Single-threaded: Step() receives what arrived, handles it, commits one store transaction
 // and assigns work. Every coordinator start takes a new epoch; results of other epochs,
-// unknown sweeps or jobs, jobs not assigned to the sender, and malformed frames are dropped
-// and counted, never stored. A store failure (full disk, read-only file) stops new work and
+// unknown sweeps or jobs, jobs not assigned to the sender, results in a worker's name
+// written by another DDS participant, and malformed frames are dropped and counted, never
+// stored. A store failure (full disk, read-only file) stops new work and
 // keeps received results in memory until they can be stored.
 //
 // One class, its implementation split by seam: coordinator.cc (start, the loop, store
@@ -129,6 +130,9 @@ class Coordinator {
     double rate = 0;         // trajectories per second, measured from results
     bool reachable = false;  // its assignment partition has matched
     bool suspect = false;    // a job timed out on it: one job at a time until it delivers
+    // The DDS participant whose status first announced this worker (Message::participant):
+    // only it may speak for the worker afterwards.
+    uint64_t participant = 0;
   };
   struct Pending {  // a validated result waiting for the store
     perch::v1::JobResult result;
@@ -141,6 +145,8 @@ class Coordinator {
   void HandleRequest(const Message& m);
   void Reject(const std::string& reason);
   void LoseWorker(uint64_t id, const char* why);
+  /// True if `m` was written by worker `w`'s own participant, in its name.
+  bool WrittenBy(const Message& m, const WorkerState& w) const;
   void Requeue(size_t sweep, size_t job, const char* outcome);
   void CheckTimeouts(int64_t now);
   void Schedule(int64_t now);
@@ -172,6 +178,7 @@ class Coordinator {
   int64_t next_deadline_scan_ms_ = 0;
   uint64_t last_rate_jobs_ = 0;
   std::vector<Message> inbox_;
+  std::set<uint64_t> forged_logged_;  // participants whose forged results were logged
   // The last reply to each recent client, so a repeated request (same id) is answered
   // without being executed twice. Bounded: oldest clients are forgotten first.
   std::map<uint64_t, perch::v1::ClientReply> replies_;

@@ -14,6 +14,18 @@ void Coordinator::HandleResult(const Message& m) {
     Reject("malformed_result");
     return;
   }
+  // A result in a known worker's name must come from that worker's participant (anyone on
+  // a plain domain can read its assignments and copy them into a result).
+  if (auto w = workers_.find(r.worker_id()); w != workers_.end() && !WrittenBy(m, w->second)) {
+    Reject("forged_result");
+    if (forged_logged_.size() < 1024 && forged_logged_.insert(m.participant).second) {
+      spdlog::warn(
+          "a result in the name of worker {} ({}) came from another participant "
+          "({:016x}): refused, and so is every such result (forged_result)",
+          w->second.status.name(), HexId(r.worker_id()), m.participant);
+    }
+    return;
+  }
   auto it = sweep_index_.find(r.sweep_id());
   if (it == sweep_index_.end()) {
     Reject("unknown_sweep");

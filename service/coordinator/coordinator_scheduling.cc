@@ -21,7 +21,16 @@ void Coordinator::HandleWorkerStatus(const Message& m) {
     Reject("malformed_worker_status");
     return;
   }
+  if (auto known = workers_.find(status.worker_id());
+      m.sender != m.key || (known != workers_.end() && known->second.participant != 0 &&
+                            known->second.participant != m.participant)) {
+    // Another participant claims a worker id already bound to one (or the frame's sender
+    // is not the worker it describes): an impostor, not a status.
+    Reject("forged_worker_status");
+    return;
+  }
   WorkerState& w = workers_[status.worker_id()];
+  if (w.participant == 0) w.participant = m.participant;  // bound for the worker's lifetime
   if (!w.alive) {
     spdlog::info("worker {} ({}, {} threads) {}", status.name(), HexId(status.worker_id()),
                  status.threads(), w.last_heard_ms ? "is back" : "joined");
@@ -30,6 +39,11 @@ void Coordinator::HandleWorkerStatus(const Message& m) {
   w.alive = true;
   w.last_heard_ms = clock_->NowMs();
   if (w.rate == 0) w.rate = status.trajectories_per_second();
+}
+
+bool Coordinator::WrittenBy(const Message& m, const WorkerState& w) const {
+  return m.key == w.status.worker_id() && m.sender == w.status.worker_id() &&
+         m.participant == w.participant;
 }
 
 void Coordinator::LoseWorker(uint64_t id, const char* why) {

@@ -35,7 +35,10 @@ const char* TopicName(Topic t);
 struct Message {
   Topic topic = Topic::kCoordinator;
   uint64_t key = 0;
-  uint64_t sender = 0;
+  uint64_t sender = 0;  // the frame's sender field: what the writer claims to be
+  /// The DDS participant that wrote the frame (a hash of its GUID; 0 if unknown). Unlike
+  /// `sender`, the writer cannot choose it: it is what Cyclone matched the sample to.
+  uint64_t participant = 0;
   std::string kind;
   std::string payload;
   /// False for an instance that lost all its writers (e.g. a worker whose liveliness

@@ -183,6 +183,7 @@ class DdsBus final : public Bus {
           m.key = f->key;
           if (infos[i].valid_data) {
             m.sender = f->sender;
+            m.participant = ParticipantOf(r.reader, infos[i].publication_handle);
             m.kind = f->kind ? f->kind : "";
             m.payload.assign(reinterpret_cast<const char*>(f->payload._buffer), f->payload._length);
             ++counters_.received;
@@ -286,6 +287,22 @@ class DdsBus final : public Bus {
     return topics_[i];
   }
 
+  // The participant of a matched writer, by the sample's publication handle (cached: the
+  // lookup walks Cyclone's proxy endpoints). Called from Receive only.
+  uint64_t ParticipantOf(dds_entity_t reader, dds_instance_handle_t writer) {
+    if (auto it = participants_.find(writer); it != participants_.end()) return it->second;
+    dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(reader, writer);
+    if (!ep) return 0;
+    const uint64_t id =
+        HashKey(std::string_view(reinterpret_cast<const char*>(ep->participant_key.v),
+                                 sizeof(ep->participant_key.v))) |
+        1;
+    dds_builtintopic_free_endpoint(ep);
+    if (participants_.size() > 4096) participants_.clear();  // writers of clients come and go
+    participants_[writer] = id;
+    return id;
+  }
+
   void CountIncompatible(dds_entity_t reader) {
     dds_requested_incompatible_qos_status_t st{};
     if (dds_get_requested_incompatible_qos_status(reader, &st) == 0 && st.total_count_change > 0) {
@@ -316,6 +333,7 @@ class DdsBus final : public Bus {
   dds_entity_t waitset_ = 0;
   dds_entity_t topics_[kNumTopics] = {};
   std::vector<ReaderEntry> readers_;
+  std::unordered_map<dds_instance_handle_t, uint64_t> participants_;
   std::map<std::string, dds_entity_t> writers_[kNumTopics];
   std::mutex mu_;
   std::atomic<uint32_t> serial_{0};

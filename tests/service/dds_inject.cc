@@ -4,9 +4,18 @@
 // sent, one "sent <reason> <count>" line each, for the test to compare with the
 // coordinator's perch_rejected_messages_total counters.
 //   perch-dds-inject --domain N --sweep ID --cells C --samples S [--dds-config FILE]
+//
+// --forge N: an impostor instead. Reads the assignments of every worker (partition
+// "w-*", which plain DDS lets anyone read), copies the first N into results claiming to
+// be their holder (frame key, frame sender and worker id all the holder's, published from
+// a second participant whose sender id is the holder's), every cell "success", and prints
+// "forged <count>".
+//   perch-dds-inject --domain N --forge N [--dds-config FILE]
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
+#include <map>
+#include <memory>
 #include <random>
 #include <string>
 #include <thread>
@@ -17,14 +26,76 @@
 
 using perch::service::Topic;
 
+namespace {
+
+// Copies `count` assignments of other workers into results in their holders' names.
+int Forge(uint32_t domain, const std::string& config, int count) {
+  perch::service::BusOptions bo;
+  bo.domain = domain;
+  bo.config_xml = config;
+  bo.sender_id = perch::service::RandomId();
+  bo.subscriptions = {{Topic::kAssignments, "w-*"}};
+  auto reader = perch::service::CreateDdsBus(bo);
+  if (!reader.ok()) {
+    std::fprintf(stderr, "%s\n", reader.status().message().c_str());
+    return 1;
+  }
+  std::map<uint64_t, std::unique_ptr<perch::service::Bus>> impostors;  // by holder
+  int forged = 0;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (forged < count && std::chrono::steady_clock::now() < end) {
+    std::vector<perch::service::Message> in;
+    (*reader)->Receive(&in, 100);
+    for (const auto& m : in) {
+      perch::v1::Assignment a;
+      if (forged >= count || !m.alive || !a.ParseFromString(m.payload) || a.worker_id() == 0) {
+        continue;
+      }
+      auto& bus = impostors[a.worker_id()];
+      if (!bus) {
+        perch::service::BusOptions io = bo;
+        io.sender_id = a.worker_id();  // the frame's sender field claims to be the holder
+        io.subscriptions.clear();
+        auto b = perch::service::CreateDdsBus(io);
+        if (!b.ok()) return 1;
+        bus = std::move(*b);
+        bus->WaitForReader(Topic::kResults, "", 5000);
+      }
+      perch::v1::JobResult r;
+      r.set_epoch(a.epoch());
+      r.set_worker_id(a.worker_id());
+      r.set_sweep_id(a.sweep_id());
+      r.set_job_id(a.job_id());
+      r.set_attempt(a.attempt());
+      const uint32_t n = a.sample_end() - a.sample_begin();
+      r.set_trajectories(static_cast<uint64_t>(a.cell_end() - a.cell_begin()) * n);
+      r.set_seconds(0.01);
+      for (uint32_t c = a.cell_begin(); c < a.cell_end(); ++c) {
+        perch::runner::CellAggregate agg;
+        agg.n = n;
+        agg.counts[0] = n;  // all "success": visibly corrupts the envelope if stored
+        perch::service::ToWire(c, agg, r.add_cells());
+      }
+      if (bus->PublishMessage(Topic::kResults, a.worker_id(), r).ok()) ++forged;
+    }
+  }
+  std::printf("forged %d\n", forged);
+  std::fflush(stdout);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // let reliable delivery finish
+  return forged == count ? 0 : 1;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"perch-dds-inject"};
   int domain = 0;
   std::string sweep, config_file;
   uint32_t cells = 4, samples = 8, first_cell = 0;
-  int garbage = 20;
+  int garbage = 20, forge = 0;
   app.add_option("--domain", domain)->required();
-  app.add_option("--sweep", sweep)->required();
+  app.add_option("--sweep", sweep);
+  app.add_option("--forge", forge, "forge results from N copied assignments (see above)");
   app.add_option("--first-cell", first_cell, "first cell of the job to forge results for");
   app.add_option("--cells", cells, "cells of that job");
   app.add_option("--samples", samples, "samples per cell of that job");
@@ -33,6 +104,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   auto config = perch::service::LoadDdsConfig(config_file);
   if (!config.ok()) return 2;
+  if (forge > 0) return Forge(static_cast<uint32_t>(domain), *config, forge);
+  if (sweep.empty()) {
+    std::fprintf(stderr, "--sweep is required without --forge\n");
+    return 2;
+  }
   perch::service::BusOptions bo;
   bo.domain = static_cast<uint32_t>(domain);
   bo.config_xml = *config;
