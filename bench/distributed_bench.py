@@ -6,7 +6,8 @@
 
 1. The same sweep embedded (`perch run --threads 2`) and distributed (coordinator + 2
    single-thread workers on loopback), interleaved, medians of N: the ratio.
-2. The scheduler alone: workers that answer jobs without simulating (--bench-null-jobs),
+2. The scheduler alone: workers that answer jobs without simulating (--bench-null-jobs, on
+   workers and coordinator),
    one-cell jobs: jobs per second through the coordinator and SQLite.
 3. Throughput against job size (cells per job) on the real sweep: the default's basis.
 4. (--security, instead of 1-3) The cost of DDS Security: the same sweep on a plain service
@@ -137,7 +138,7 @@ def main():
         # 2. scheduler alone
         c2 = Cluster("bench-null", 45)
         try:
-            c2.start_coordinator()
+            c2.start_coordinator(args=["--bench-null-jobs"])
             c2.start_worker("n1", args=["--bench-null-jobs"])
             c2.start_worker("n2", args=["--bench-null-jobs"])
             c2.wait_workers(2)

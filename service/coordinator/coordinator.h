@@ -55,6 +55,9 @@ struct CoordinatorOptions {
   double min_deadline_s = 10;    // a job is re-issued if not back after this long ...
   double deadline_factor = 20;   // ... or this many times its expected duration, if longer
   double worker_silence_s = 3;   // a worker not heard from for this long is lost
+  // Scheduler benchmarks: give work to workers started with --bench-null-jobs (whose results
+  // are not simulations). Off: such workers are refused.
+  bool accept_bench_workers = false;
 };
 
 /// Counters exported as metrics (Prometheus text by the coordinator binary).
@@ -179,6 +182,7 @@ class Coordinator {
   uint64_t last_rate_jobs_ = 0;
   std::vector<Message> inbox_;
   std::set<uint64_t> forged_logged_;  // participants whose forged results were logged
+  std::set<uint64_t> bench_logged_;   // --bench-null-jobs workers whose refusal was logged
   // The last reply to each recent client, so a repeated request (same id) is answered
   // without being executed twice. Bounded: oldest clients are forgotten first.
   std::map<uint64_t, perch::v1::ClientReply> replies_;

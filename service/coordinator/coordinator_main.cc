@@ -141,6 +141,9 @@ int main(int argc, char** argv) {
   app.add_option("--job-deadline", options.min_deadline_s,
                  "seconds before a job that did not come back is re-issued (at least)")
       ->capture_default_str();
+  app.add_flag("--bench-null-jobs", options.accept_bench_workers,
+               "scheduler benchmarks: give work to workers started with --bench-null-jobs "
+               "(refused otherwise: their results are not simulations)");
   app.add_flag("--log-json", json_logs, "log JSON lines");
   app.add_option("--metrics-port", metrics_port,
                  "serve /metrics (Prometheus) and /healthz on this port (0: off)");

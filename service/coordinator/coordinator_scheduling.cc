@@ -29,6 +29,17 @@ void Coordinator::HandleWorkerStatus(const Message& m) {
     Reject("forged_worker_status");
     return;
   }
+  if (status.bench_null_jobs() && !options_.accept_bench_workers) {
+    // Its results are not simulations: it must never contribute to a real sweep.
+    Reject("bench_worker");
+    if (bench_logged_.size() < 1024 && bench_logged_.insert(status.worker_id()).second) {
+      spdlog::warn(
+          "worker {} ({}) runs --bench-null-jobs (answers without simulating): refused; "
+          "start the coordinator with --bench-null-jobs for scheduler benchmarks",
+          status.name(), HexId(status.worker_id()));
+    }
+    return;
+  }
   WorkerState& w = workers_[status.worker_id()];
   if (w.participant == 0) w.participant = m.participant;  // bound for the worker's lifetime
   if (!w.alive) {

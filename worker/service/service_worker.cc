@@ -259,6 +259,7 @@ void ServiceWorker::PublishStatus() {
   rate_last_traj_ = traj;
   st.set_trajectories_per_second(rate_);
   st.set_version(kPerchVersion);
+  st.set_bench_null_jobs(options_.bench_null_jobs);
   if (Status s = bus_->PublishMessage(service::Topic::kWorkerStatus, options_.worker_id, st);
       !s.ok()) {
     spdlog::warn("status: {}", s.message());

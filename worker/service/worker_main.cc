@@ -31,7 +31,8 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "DDS domain id (default: $PERCH_DDS_DOMAIN or 0)");
   app.add_flag("--log-json", json_logs, "log JSON lines");
   app.add_flag("--bench-null-jobs", null_jobs,
-               "scheduler benchmark only: answer jobs without simulating");
+               "scheduler benchmark only: answer jobs without simulating (only a coordinator "
+               "started with --bench-null-jobs gives it work)");
   app.add_option("--test-hang-after", hang_after, "tests only: hang after N jobs")->group("");
   app.set_version_flag("--version", std::string("perch-worker ") + perch::kPerchVersion + " (" +
                                         perch::kGitCommit + ")\n" + perch::kSundialsBuild);
@@ -77,6 +78,11 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   spdlog::info("worker {} ({} threads) on DDS domain {}", name, threads, bo.domain);
+  if (null_jobs) {
+    spdlog::warn(
+        "--bench-null-jobs: jobs are answered without simulating; only a coordinator "
+        "started with --bench-null-jobs gives this worker work");
+  }
   {
     perch::worker::ServiceWorker worker(bus->get(), options);
     worker.Run(&g_stop);
