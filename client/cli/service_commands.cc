@@ -19,7 +19,8 @@
 namespace perch::cli {
 namespace {
 
-StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f) {
+StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f,
+                                                          const char* command) {
   auto config = service::LoadDdsConfig(f.dds_config);
   if (!config.ok()) return config.status();
   service::ClientOptions o;
@@ -27,6 +28,13 @@ StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f)
   o.config_xml = *config;
   o.reply_timeout_ms = f.timeout_s * 1000;
   o.connect_timeout_ms = std::min(o.reply_timeout_ms, 8000);
+  // A coordinator that stops answering (killed, restarting): say that we wait, and how long.
+  o.on_waiting = [command, domain = o.domain, timeout_s = f.timeout_s](int waited_ms) {
+    std::fprintf(stderr,
+                 "\nperch %s: no reply from the coordinator on DDS domain %u for %d s (stopped "
+                 "or restarting?): waiting for it, up to %d s (--timeout)\n",
+                 command, domain, waited_ms / 1000, timeout_s);
+  };
   return service::ServiceClient::Connect(o);
 }
 
@@ -90,7 +98,7 @@ void AddSubmitCommand(CLI::App& app, int* exit_code) {
       *exit_code = Fail("submit", spec.status(), 2);
       return;
     }
-    auto client = Connect(o->flags);
+    auto client = Connect(o->flags, "submit");
     if (!client.ok()) {
       *exit_code = Fail("submit", client.status(), 1);
       return;
@@ -121,7 +129,7 @@ void AddStatusCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("id", o->id, "one sweep (default: all)");
   AddServiceFlags(cmd, &o->flags);
   cmd->callback([o, exit_code] {
-    auto client = Connect(o->flags);
+    auto client = Connect(o->flags, "status");
     if (!client.ok()) {
       *exit_code = Fail("status", client.status(), 1);
       return;
@@ -157,7 +165,7 @@ void AddWatchCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("id", o->id, "sweep id")->required();
   AddServiceFlags(cmd, &o->flags);
   cmd->callback([o, exit_code] {
-    auto client = Connect(o->flags);
+    auto client = Connect(o->flags, "watch");
     if (!client.ok()) {
       *exit_code = Fail("watch", client.status(), 1);
       return;
@@ -195,7 +203,7 @@ void AddCancelCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("id", o->id, "sweep id")->required();
   AddServiceFlags(cmd, &o->flags);
   cmd->callback([o, exit_code] {
-    auto client = Connect(o->flags);
+    auto client = Connect(o->flags, "cancel");
     if (!client.ok()) {
       *exit_code = Fail("cancel", client.status(), 1);
       return;
@@ -217,7 +225,7 @@ void AddWorkersCommand(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand("workers", "Workers connected to the coordinator");
   AddServiceFlags(cmd, flags.get());
   cmd->callback([flags, exit_code] {
-    auto client = Connect(*flags);
+    auto client = Connect(*flags, "workers");
     if (!client.ok()) {
       *exit_code = Fail("workers", client.status(), 1);
       return;
@@ -273,7 +281,7 @@ Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
 
 StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& flags,
                                                           const perch::v1::SweepSpec& resolved) {
-  auto client = Connect(flags);
+  auto client = Connect(flags, "calibrate");
   if (!client.ok()) return client.status();
   perch::v1::ClientRequest req;
   *req.mutable_submit()->mutable_spec() = resolved;
@@ -306,7 +314,7 @@ int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const 
     if (!trials.ok()) return Fail("envelope", trials.status(), 2);
     measured = trials::Summarise(*trials);
   }
-  auto client = Connect(flags);
+  auto client = Connect(flags, "envelope");
   if (!client.ok()) return Fail("envelope", client.status(), 1);
   perch::v1::SweepSpec spec;
   std::vector<runner::CellAggregate> cells;

@@ -36,9 +36,18 @@ StatusOr<perch::v1::ClientReply> ServiceClient::Call(perch::v1::ClientRequest re
   // a repeated submit does not create a second sweep).
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.reply_timeout_ms);
-  auto resend = std::chrono::steady_clock::now();
+  const auto start = std::chrono::steady_clock::now();
+  auto resend = start;
+  bool said_waiting = false;
   std::vector<Message> inbox;
   while (std::chrono::steady_clock::now() < deadline) {
+    const auto waited = std::chrono::duration_cast<std::chrono::milliseconds>(
+                            std::chrono::steady_clock::now() - start)
+                            .count();
+    if (!said_waiting && options_.on_waiting && waited >= options_.waiting_after_ms) {
+      said_waiting = true;
+      options_.on_waiting(static_cast<int>(waited));
+    }
     if (std::chrono::steady_clock::now() >= resend) {
       PERCH_RETURN_IF_ERROR(bus_->PublishMessage(Topic::kRequests, id_, request));
       resend = std::chrono::steady_clock::now() + std::chrono::seconds(2);

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -16,6 +17,10 @@ struct ClientOptions {
   std::string config_xml;
   int connect_timeout_ms = 8000;  // to find a coordinator
   int reply_timeout_ms = 15000;   // for each reply
+  /// Called once per request that has had no reply for `waiting_after_ms` (a coordinator
+  /// that is down or restarting), with the time waited so far; the request keeps being sent.
+  std::function<void(int waited_ms)> on_waiting;
+  int waiting_after_ms = 3000;
 };
 
 class ServiceClient {

@@ -43,6 +43,13 @@ Status Coordinator::Start() {
   if (!epoch.ok()) return epoch.status();
   epoch_ = *epoch;
   started_ms_ = clock_->NowMs();
+  // Attempts the previous coordinator left in flight died with it: say so, and re-issue
+  // their jobs at once (every job without a stored result is queued below).
+  if (!store_->read_only()) {
+    StatusOr<int> ended = store_->EndAttemptsBefore(epoch_, "coordinator_restart");
+    if (!ended.ok()) return ended.status();
+    if (*ended > 0) spdlog::info("{} attempts in flight at the last stop: re-issuing", *ended);
+  }
   StatusOr<std::vector<SweepRow>> rows = store_->LoadSweeps();
   if (!rows.ok()) return rows.status();
   for (SweepRow& row : *rows) {

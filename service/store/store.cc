@@ -380,6 +380,21 @@ Status Store::SetSweepState(const std::string& sweep_id, const std::string& stat
   return rc == SQLITE_DONE ? Status::Ok() : Error("update sweep state");
 }
 
+StatusOr<int> Store::EndAttemptsBefore(uint64_t epoch, const std::string& outcome) {
+  sqlite3_stmt* st = nullptr;
+  PERCH_RETURN_IF_ERROR(Prepare(
+      "UPDATE attempts SET outcome = ? WHERE epoch < ? AND outcome = 'issued' AND NOT EXISTS "
+      "(SELECT 1 FROM results r WHERE r.sweep_id = attempts.sweep_id AND r.job_id = "
+      "attempts.job_id AND r.epoch = attempts.epoch AND r.attempt = attempts.attempt)",
+      &st));
+  sqlite3_bind_text(st, 1, outcome.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int64(st, 2, static_cast<int64_t>(epoch));
+  const int rc = sqlite3_step(st);
+  sqlite3_finalize(st);
+  if (rc != SQLITE_DONE) return Error("end attempts of earlier epochs");
+  return sqlite3_changes(db_);
+}
+
 StatusOr<std::vector<SweepRow>> Store::LoadSweeps() {
   sqlite3_stmt* st = nullptr;
   PERCH_RETURN_IF_ERROR(Prepare(

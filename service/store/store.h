@@ -80,6 +80,11 @@ class Store {
   Status EndAttempt(const std::string& sweep_id, uint64_t job_id, uint32_t attempt, uint64_t epoch,
                     const std::string& outcome);
 
+  /// Marks every attempt of an epoch before `epoch` that is still "issued" and has no
+  /// stored result with `outcome` (a restarted coordinator: "coordinator_restart").
+  /// Returns how many.
+  StatusOr<int> EndAttemptsBefore(uint64_t epoch, const std::string& outcome);
+
   /// Stores a job's result once: returns true if stored now, false if it already was.
   StatusOr<bool> StoreResult(const perch::v1::JobResult& result, int64_t received_ms);
 

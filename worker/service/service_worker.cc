@@ -131,8 +131,9 @@ void ServiceWorker::Handle(const service::Message& m) {
       }
       // Transient-local history may replay an assignment: take each attempt once.
       auto& taken = seen_[{a.sweep_id(), a.job_id()}];
-      if (taken >= a.attempt() && taken != 0) return;
-      taken = a.attempt();
+      const std::pair<uint64_t, uint32_t> this_one{a.epoch(), a.attempt()};
+      if (taken >= this_one) return;
+      taken = this_one;
       if (cancelled_.count(a.sweep_id())) return;
       QueuedJob job{a, std::make_shared<std::atomic<bool>>(false)};
       if (programs_.count(a.sweep_id())) {

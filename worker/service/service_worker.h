@@ -63,7 +63,9 @@ class ServiceWorker {
   std::vector<QueuedJob> running_;
   std::map<std::string, std::shared_ptr<const runner::SweepProgram>> programs_;
   std::map<std::string, bool> cancelled_;
-  std::map<std::pair<std::string, uint64_t>, uint32_t> seen_;  // (sweep, job) -> attempt taken
+  // (sweep, job) -> newest (epoch, attempt) taken. Attempts count from 1 again in every
+  // epoch: a new coordinator's attempt 1 is new work, not a replay of the old one's.
+  std::map<std::pair<std::string, uint64_t>, std::pair<uint64_t, uint32_t>> seen_;
   uint64_t epoch_ = 0;
   bool stopping_ = false;
   std::vector<std::thread> threads_;
