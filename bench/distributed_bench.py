@@ -13,8 +13,13 @@
 4. (--security, instead of 1-3) The cost of DDS Security: the same sweep on a plain service
    and on a secured one (deploy/security/make-lab-pki.sh defaults: encrypted RTPS messages,
    submessages and payloads), coordinator + the same workers each, interleaved, medians.
+5. (--restarts, instead of 1-3) Recovery: the same sweep with no coordinator restart and
+   with two (SIGKILL when a third and two thirds of its jobs are stored, restarted on the
+   same database 1 s later, the workers running throughout), interleaved, medians: the ratio.
 Times are the coordinator's own (submit to complete, from its database), not polling.
 """
+
+import time
 
 import argparse
 import os
@@ -49,6 +54,45 @@ def run_distributed(c, path, *extra, config=None):
     if w.returncode != 0:
         raise RuntimeError(f"watch {sid}: {w.returncode} {w.stderr}")
     return sweep_seconds(c, sid)
+
+
+def restart_cost(args):
+    """Coordinator + 2 single-thread workers (domain 66); a sweep without restarts, then the
+    same sweep with two coordinator restarts, interleaved."""
+    c = Cluster("bench-restarts", 66)
+    try:
+        c.start_coordinator(name="coordinator-0")
+        c.start_worker("w1")
+        c.start_worker("w2")
+        c.wait_workers(2)
+        sweep = c.write_sweep("sweep.yaml", SWEEP.format(samples=args.samples))
+        plain, restarted = [], []
+        n = 0
+        for _ in range(args.repeat):
+            plain.append(run_distributed(c, sweep))
+            sid = c.submit(sweep)
+            total = c.db_query("SELECT jobs_total FROM sweeps WHERE sweep_id = ?", sid)[0][0]
+            for k in (1, 2):
+                c.wait_until("jobs stored", lambda: c.db_query(
+                    "SELECT COUNT(*) FROM results WHERE sweep_id = ?", sid)[0][0] >= k * total / 3,
+                    600, 0.02)
+                c.coordinator.kill()
+                c.coordinator.popen.wait()
+                time.sleep(1)
+                n += 1
+                c.start_coordinator(name=f"coordinator-{n}")
+            w = c.watch(sid)
+            if w.returncode != 0:
+                raise RuntimeError(f"watch {sid}: {w.returncode} {w.stderr}")
+            restarted.append(sweep_seconds(c, sid))
+        p, r = statistics.median(plain), statistics.median(restarted)
+        print(f"sweep: 756 cells x {args.samples} samples, coordinator + 2 workers x1, "
+              f"{args.repeat} repeats (medians)")
+        print(f"no restart            : {p:.2f} s (runs {', '.join(f'{x:.2f}' for x in plain)})")
+        print(f"two coordinator kills : {r:.2f} s (runs {', '.join(f'{x:.2f}' for x in restarted)})")
+        print(f"restarted / plain     : {r / p:.2f}x")
+    finally:
+        c.stop_all()
 
 
 def security_cost(args):
@@ -101,7 +145,12 @@ def main():
     ap.add_argument("--workers", type=int, default=2, help="workers per service (--security)")
     ap.add_argument("--cells-per-job", type=int, default=None,
                     help="job size of the --security sweeps (default: the coordinator's)")
+    ap.add_argument("--restarts", action="store_true",
+                    help="only the sweep with two coordinator restarts vs none (domain 66)")
     args = ap.parse_args()
+    if args.restarts:
+        restart_cost(args)
+        return
     if args.security:
         security_cost(args)
         return

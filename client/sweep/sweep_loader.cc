@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cctype>
 #include <fstream>
 #include <sstream>
 
@@ -47,14 +48,49 @@ std::string Where(const std::string& file, const YAML::Node& node) {
   return out.str();
 }
 
+// Where a sweep's `uncertainty` list was written: the last file of the `extends` chain that
+// sets it (a later file replaces the list), with its YAML for line numbers.
+struct UncertaintySource {
+  std::string file;
+  YAML::Node root;
+};
+
+// The --set rule: a command-line --set of a parameter the sweep samples would be overwritten
+// by every trajectory's draw, so it is refused, naming the uncertainty entry and the fix.
+Status CheckSetsAgainstUncertainty(const perch::v1::SweepSpec& spec,
+                                   const std::vector<std::string>& extra_sets,
+                                   const UncertaintySource& where) {
+  for (const std::string& set : extra_sets) {
+    const std::string key = set.substr(0, set.find('='));
+    for (int i = 0; i < spec.uncertainty_size(); ++i) {
+      const perch::v1::Distribution& d = spec.uncertainty(i);
+      if (d.parameter() != key) continue;
+      std::string kind = perch::v1::Distribution::Kind_Name(d.kind());
+      for (char& c : kind) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      const std::string entry = "uncertainty[" + std::to_string(i) + "]";
+      return Status::InvalidArgument(
+          Where(where.file, NodeAt(where.root, entry)) + ": " + entry + ": --set " + set +
+          " is refused: the sweep draws " + key + " from a " + kind +
+          " distribution for every trajectory, which would replace the --set value (the data "
+          "would not show it). To test a new value, write a sweep that extends this "
+          "one and re-centres or removes that uncertainty entry (as "
+          "client/examples/fig11-2x-normal-damping.yaml does), or --set a parameter without "
+          "uncertainty");
+    }
+  }
+  return Status::Ok();
+}
+
 // Resolves `spec`; `root` (may be undefined) is the YAML it came from, for line numbers.
 StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::string& base_dir,
                                        const std::vector<std::string>& extra_sets,
-                                       const std::string& source, const YAML::Node& root) {
+                                       const std::string& source, const YAML::Node& root,
+                                       const UncertaintySource& uncertainty_source) {
   auto at = [&](const std::string& path) { return Where(source, NodeAt(root, path)); };
   if (auto issue = runner::CheckSweep(spec, /*resolved=*/false)) {
     return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
   }
+  PERCH_RETURN_IF_ERROR(CheckSetsAgainstUncertainty(spec, extra_sets, uncertainty_source));
   // The base model: the paper's, the sweep's model file, its effects and overrides.
   perch::v1::Model base = model::PaperModel();
   const config::MergeOptions options = ModelMergeOptions();
@@ -107,7 +143,8 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
 StatusOr<perch::v1::SweepSpec> ResolveSweep(perch::v1::SweepSpec spec, const std::string& base_dir,
                                             const std::vector<std::string>& extra_sets,
                                             const std::string& source) {
-  return Resolve(std::move(spec), base_dir, extra_sets, source, YAML::Node());
+  return Resolve(std::move(spec), base_dir, extra_sets, source, YAML::Node(),
+                 UncertaintySource{source, YAML::Node()});
 }
 
 namespace {
@@ -115,7 +152,7 @@ namespace {
 // Reads `path` into `spec`, first reading the sweep it `extends` (depth-limited). `root`
 // receives this file's YAML for line numbers; model files resolve relative to `dir`.
 Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* spec,
-                     YAML::Node* root, std::string* dir) {
+                     YAML::Node* root, std::string* dir, UncertaintySource* uncertainty) {
   if (depth > 8) return Status::InvalidArgument(path + ": 'extends' nests more than 8 deep");
   std::ifstream in(path);
   if (!in) return Status::NotFound(path + ": cannot open the sweep file (check the path)");
@@ -136,9 +173,10 @@ Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* s
     const std::string base = RelativeToFile(path, ext.Scalar());
     YAML::Node base_root;
     std::string base_dir;
-    PERCH_RETURN_IF_ERROR(ReadSweepFile(base, depth + 1, spec, &base_root, &base_dir)
+    PERCH_RETURN_IF_ERROR(ReadSweepFile(base, depth + 1, spec, &base_root, &base_dir, uncertainty)
                               .WithContext(Where(path, ext) + ": extends"));
   }
+  if (node.IsMap() && node["uncertainty"]) *uncertainty = {path, node};
   PERCH_RETURN_IF_ERROR(config::MergeYaml(node, spec, path));
   spec->clear_extends();
   *root = node;
@@ -153,8 +191,9 @@ StatusOr<perch::v1::SweepSpec> LoadSweep(const std::string& path,
   perch::v1::SweepSpec spec;
   YAML::Node root;
   std::string dir;
-  PERCH_RETURN_IF_ERROR(ReadSweepFile(path, 0, &spec, &root, &dir));
-  return Resolve(std::move(spec), dir, extra_sets, path, root);
+  UncertaintySource uncertainty{path, YAML::Node()};
+  PERCH_RETURN_IF_ERROR(ReadSweepFile(path, 0, &spec, &root, &dir, &uncertainty));
+  return Resolve(std::move(spec), dir, extra_sets, path, root, uncertainty);
 }
 
 }  // namespace perch::cli
