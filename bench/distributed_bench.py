@@ -19,8 +19,6 @@
 Times are the coordinator's own (submit to complete, from its database), not polling.
 """
 
-import time
-
 import argparse
 import os
 import re
@@ -28,6 +26,7 @@ import shutil
 import statistics
 import subprocess
 import sys
+import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "service"))
 from harness import Cluster  # noqa: E402
