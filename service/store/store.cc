@@ -2,7 +2,10 @@
 
 #include <sys/stat.h>
 
+#include <cstdio>
 #include <cstring>
+
+#include "worker/runner/sweep.h"
 
 namespace perch::service {
 namespace {
@@ -62,6 +65,61 @@ CREATE TABLE IF NOT EXISTS cells (
   latched INTEGER NOT NULL,
   sum_peak_force INTEGER NOT NULL, sum_margin INTEGER NOT NULL, sum_latch_time INTEGER NOT NULL,
   PRIMARY KEY (sweep_id, cell));
+)sql";
+
+// Version 1 -> 2: worker ids as the 16 hex digits the logs and partitions use (TEXT, was a
+// signed INTEGER), `completed` attempts, and the cells' coordinates (cell_coords, filled by
+// Store::AddCellCoords) with the view cells_view. Tables are rebuilt, rows kept.
+const char* const kSchemaV2 = R"sql(
+CREATE TABLE attempts_v2 (
+  sweep_id TEXT NOT NULL,
+  job_id INTEGER NOT NULL,
+  attempt INTEGER NOT NULL,
+  epoch INTEGER NOT NULL,
+  worker_id TEXT NOT NULL,
+  issued_ms INTEGER NOT NULL,
+  outcome TEXT NOT NULL DEFAULT 'issued',
+  PRIMARY KEY (sweep_id, job_id, epoch, attempt));
+INSERT INTO attempts_v2 SELECT sweep_id, job_id, attempt, epoch, printf('%016x', worker_id),
+  issued_ms, outcome FROM attempts;
+DROP TABLE attempts;
+ALTER TABLE attempts_v2 RENAME TO attempts;
+CREATE TABLE results_v2 (
+  sweep_id TEXT NOT NULL,
+  job_id INTEGER NOT NULL,
+  epoch INTEGER NOT NULL,
+  attempt INTEGER NOT NULL,
+  worker_id TEXT NOT NULL,
+  trajectories INTEGER NOT NULL,
+  seconds REAL NOT NULL,
+  received_ms INTEGER NOT NULL,
+  cells BLOB NOT NULL,
+  PRIMARY KEY (sweep_id, job_id));
+INSERT INTO results_v2 SELECT sweep_id, job_id, epoch, attempt, printf('%016x', worker_id),
+  trajectories, seconds, received_ms, cells FROM results;
+DROP TABLE results;
+ALTER TABLE results_v2 RENAME TO results;
+UPDATE attempts SET outcome = 'completed' WHERE outcome = 'issued' AND EXISTS (SELECT 1 FROM
+  results r WHERE r.sweep_id = attempts.sweep_id AND r.job_id = attempts.job_id AND
+  r.epoch = attempts.epoch AND r.attempt = attempts.attempt);
+CREATE TABLE cell_coords (
+  sweep_id TEXT NOT NULL,
+  cell INTEGER NOT NULL,
+  configuration TEXT NOT NULL,
+  surface_angle_deg REAL NOT NULL,
+  pitch_deg REAL NOT NULL,
+  normal_velocity_m_s REAL NOT NULL,
+  tangential_velocity_m_s REAL NOT NULL,
+  PRIMARY KEY (sweep_id, cell));
+CREATE VIEW cells_view AS SELECT c.sweep_id, c.cell, k.configuration, k.surface_angle_deg,
+  k.pitch_deg, k.normal_velocity_m_s, k.tangential_velocity_m_s, c.n, c.success, c.no_latch,
+  c.jam, c.pad_failure, c.slip, c.solver_error, c.latched,
+  CASE WHEN c.n > 0 THEN 1.0 * c.success / c.n END AS p_hat,
+  CASE WHEN c.latched > 0 THEN c.sum_peak_force / 1e9 / c.latched END
+    AS mean_peak_rebound_force_n,
+  CASE WHEN c.latched > 0 THEN c.sum_margin / 1e9 / c.latched END AS mean_limit_margin,
+  CASE WHEN c.latched > 0 THEN c.sum_latch_time / 1e9 / c.latched END AS mean_latch_time_s
+  FROM cells c LEFT JOIN cell_coords k ON k.sweep_id = c.sweep_id AND k.cell = c.cell;
 )sql";
 
 class Stmt {
@@ -184,10 +242,10 @@ StatusOr<std::unique_ptr<Store>> Store::Open(const std::string& path) {
     return s;
   }
   PERCH_RETURN_IF_ERROR(st);
-  PERCH_RETURN_IF_ERROR(
-      s->Prepare("INSERT OR IGNORE INTO results (sweep_id, job_id, epoch, attempt, worker_id, "
-                 "trajectories, seconds, received_ms, cells) VALUES (?,?,?,?,?,?,?,?,?)",
-                 &s->insert_result_));
+  PERCH_RETURN_IF_ERROR(s->Prepare(
+      "INSERT OR IGNORE INTO results (sweep_id, job_id, epoch, attempt, worker_id, "
+      "trajectories, seconds, received_ms, cells) VALUES (?,?,?,?,printf('%016x', ?),?,?,?,?)",
+      &s->insert_result_));
   PERCH_RETURN_IF_ERROR(s->Prepare(
       "INSERT INTO cells (sweep_id, cell, n, success, no_latch, jam, pad_failure, slip, "
       "solver_error, latched, sum_peak_force, sum_margin, sum_latch_time) "
@@ -204,7 +262,7 @@ StatusOr<std::unique_ptr<Store>> Store::Open(const std::string& path) {
       s->Prepare("UPDATE jobs SET done = 1 WHERE sweep_id = ? AND job_id = ?", &s->finish_job_));
   PERCH_RETURN_IF_ERROR(s->Prepare(
       "INSERT OR REPLACE INTO attempts (sweep_id, job_id, attempt, epoch, worker_id, issued_ms) "
-      "VALUES (?,?,?,?,?,?)",
+      "VALUES (?,?,?,?,printf('%016x', ?),?)",
       &s->insert_attempt_));
   PERCH_RETURN_IF_ERROR(
       s->Prepare("UPDATE jobs SET attempts = attempts + 1 WHERE sweep_id = ? AND job_id = ?",
@@ -240,19 +298,64 @@ Status Store::Migrate() {
         "service/store/SCHEMA.md)");
   }
   if (version == kSchemaVersion) return Status::Ok();
-  // Create or upgrade in one transaction. Version 0 -> 1 creates everything; later versions
-  // add their steps here, each taking the database one version up.
+  // Create or upgrade in one transaction, one version at a time: 0 -> 1 creates the tables,
+  // 1 -> 2 rebuilds attempts and results with hex worker ids and adds the cells' coordinates.
   PERCH_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
-  Status st = Exec(kSchemaV1);
-  if (st.ok()) {
-    st = Exec("INSERT OR REPLACE INTO meta (key, value) VALUES ('schema_version', '1')");
+  Status st;
+  if (version < 1) {
+    st = Exec(kSchemaV1);
+    if (st.ok()) st = Exec("INSERT OR IGNORE INTO meta (key, value) VALUES ('epoch', '0')");
   }
-  if (st.ok()) st = Exec("INSERT OR IGNORE INTO meta (key, value) VALUES ('epoch', '0')");
+  if (st.ok() && version < 2) st = Exec(kSchemaV2);
+  if (st.ok() && version < 2) {
+    // Coordinates of the cells of every stored sweep, from its resolved spec.
+    StatusOr<std::vector<SweepRow>> sweeps = LoadSweeps();
+    st = sweeps.status();
+    for (size_t i = 0; st.ok() && sweeps.ok() && i < sweeps->size(); ++i) {
+      st = AddCellCoords((*sweeps)[i].sweep_id, (*sweeps)[i].spec);
+    }
+  }
+  if (st.ok()) {
+    st = Exec(("INSERT OR REPLACE INTO meta (key, value) VALUES ('schema_version', '" +
+               std::to_string(kSchemaVersion) + "')")
+                  .c_str());
+  }
   if (!st.ok()) {
     Exec("ROLLBACK");
-    return st;
+    return st.WithContext(path_ + ": migrating the schema from version " + std::to_string(version) +
+                          " (nothing was changed)");
+  }
+  if (version > 0) {
+    std::fprintf(stderr, "perch-coordinator: %s migrated from schema version %d to %d\n",
+                 path_.c_str(), version, kSchemaVersion);
   }
   return Exec("COMMIT");
+}
+
+Status Store::AddCellCoords(const std::string& sweep_id, const perch::v1::SweepSpec& spec) {
+  StatusOr<runner::SweepLayout> layout = runner::SweepLayout::Build(spec);
+  if (!layout.ok()) return Status::Ok();  // a failed sweep: it has no cells to place
+  sqlite3_stmt* st = nullptr;
+  PERCH_RETURN_IF_ERROR(Prepare(
+      "INSERT OR REPLACE INTO cell_coords (sweep_id, cell, configuration, surface_angle_deg, "
+      "pitch_deg, normal_velocity_m_s, tangential_velocity_m_s) VALUES (?,?,?,?,?,?,?)",
+      &st));
+  Status result;
+  for (uint32_t i = 0; i < layout->num_cells() && result.ok(); ++i) {
+    const runner::CellInfo& c = layout->cell(i);
+    sqlite3_bind_text(st, 1, sweep_id.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 2, i);
+    sqlite3_bind_text(st, 3, spec.configurations(static_cast<int>(c.configuration)).name().c_str(),
+                      -1, SQLITE_TRANSIENT);
+    sqlite3_bind_double(st, 4, c.surface_angle);
+    sqlite3_bind_double(st, 5, c.pitch);
+    sqlite3_bind_double(st, 6, c.normal_velocity);
+    sqlite3_bind_double(st, 7, c.tangential_velocity);
+    if (sqlite3_step(st) != SQLITE_DONE) result = Error("insert cell coordinates");
+    sqlite3_reset(st);
+  }
+  sqlite3_finalize(st);
+  return result;
 }
 
 Status Store::Begin() {
@@ -332,6 +435,7 @@ Status Store::InsertSweep(const SweepRow& r, const std::vector<runner::Job>& job
   const int rc = sqlite3_step(st);
   sqlite3_finalize(st);
   if (rc != SQLITE_DONE) return Error("insert sweep");
+  PERCH_RETURN_IF_ERROR(AddCellCoords(r.sweep_id, r.spec));
   return AddJobs(r.sweep_id, jobs);
 }
 
@@ -503,6 +607,7 @@ StatusOr<bool> Store::StoreResult(const perch::v1::JobResult& r, int64_t receive
     if (sqlite3_step(s.get()) != SQLITE_DONE) return Error("store result");
   }
   if (sqlite3_changes(db_) == 0) return false;  // already stored: counted once
+  PERCH_RETURN_IF_ERROR(EndAttempt(r.sweep_id(), r.job_id(), r.attempt(), r.epoch(), "completed"));
   for (const auto& c : r.cells()) {
     Stmt s(upsert_cell_);
     sqlite3_bind_text(s.get(), 1, r.sweep_id().c_str(), -1, SQLITE_TRANSIENT);

@@ -22,7 +22,7 @@
 
 namespace perch::service {
 
-inline constexpr int kSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 2;
 
 struct SweepRow {
   std::string sweep_id;
@@ -105,6 +105,8 @@ class Store {
   Status Prepare(const char* sql, sqlite3_stmt** stmt);
   Status Error(const char* what) const;
   Status Migrate();
+  /// Writes the coordinates of every cell of a sweep (cell_coords).
+  Status AddCellCoords(const std::string& sweep_id, const perch::v1::SweepSpec& spec);
 
   std::string path_;
   sqlite3* db_ = nullptr;

@@ -87,9 +87,9 @@ def test(c):
     check(w.returncode == 0, f"watch: {w.returncode} {w.stdout}")
     ids = dict(re.findall(r"worker (\S+) \(([0-9a-f]+), \d+ threads\) joined", c.coordinator.tail(500)))
     check(set(ids) == {"worker-noresults", "worker-1"}, f"joined: {ids}")
-    as_sql = lambda h: int(h, 16) - (1 << 64) if int(h, 16) >= 1 << 63 else int(h, 16)
+    # Schema 2 stores worker ids as the log's 16 hex digits.
     senders = {row[0] for row in c.db_query("SELECT worker_id FROM results WHERE sweep_id = ?", sid)}
-    check(senders in ({as_sql(ids["worker-1"])}, {int(ids["worker-1"], 16)}),
+    check(senders == {ids["worker-1"]},
           f"results from {senders}, worker-1 is {ids['worker-1']}")
     check(stored(c, sid) == (27, 864), f"results table: {stored(c, sid)}")
     m = c.metrics()
