@@ -36,6 +36,16 @@ struct EnvelopeOptions {
 
 int RunEnvelope(const EnvelopeOptions& o) {
   if (!IsDirectory(o.source)) {
+    // Sweep ids (perch submit prints them) are letters, digits and '-': an argument with a
+    // '/' or a leading '.' is a path, and a missing directory is said at once, without
+    // waiting for a coordinator.
+    if (o.source.find('/') != std::string::npos || o.source[0] == '.' || o.source[0] == '~') {
+      std::fprintf(stderr,
+                   "perch envelope: %s: not a directory (give the --out directory of perch "
+                   "run, or a sweep id as perch submit prints it)\n",
+                   o.source.c_str());
+      return 2;
+    }
     // Not a directory: a sweep id of the distributed service.
     return FetchEnvelope(o.flags, o.source, o.out, o.measured);
   }

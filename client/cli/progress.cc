@@ -13,7 +13,6 @@ std::string Grouped(uint64_t v) {
   return out;
 }
 
-namespace {
 std::string Duration(double s) {
   if (!std::isfinite(s) || s < 0) return "--:--";
   const long t = std::lround(s);
@@ -25,7 +24,6 @@ std::string Duration(double s) {
   }
   return buf;
 }
-}  // namespace
 
 ProgressReporter::ProgressReporter(std::FILE* out, bool tty, double log_interval_s)
     : out_(out), tty_(tty), log_interval_s_(log_interval_s) {}

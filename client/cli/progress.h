@@ -27,6 +27,9 @@ class ProgressReporter {
   bool drew_ = false;
 };
 
+/// Seconds as "m:ss" or "h:mm:ss"; "--:--" if unknown.
+std::string Duration(double s);
+
 /// Thousands separators: 15120 -> "15,120".
 std::string Grouped(uint64_t v);
 

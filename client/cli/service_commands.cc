@@ -3,7 +3,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <memory>
 #include <thread>
 
@@ -57,6 +59,17 @@ runner::Progress ToProgress(const perch::v1::SweepStatus& s) {
   }
   p.elapsed_s = s.elapsed_s();
   return p;
+}
+
+// "2026-12-17 23:41:07" in local time; "-" for 0.
+std::string LocalTime(int64_t unix_ms) {
+  if (unix_ms <= 0) return "-";
+  const std::time_t t = static_cast<std::time_t>(unix_ms / 1000);
+  std::tm tm{};
+  localtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%d %H:%M:%S", &tm);
+  return buf;
 }
 
 std::string UserName() {
@@ -141,14 +154,32 @@ void AddStatusCommand(CLI::App& app, int* exit_code) {
       *exit_code = ReplyFailure("status", reply.status());
       return;
     }
-    if (reply->sweeps_size() == 0) std::printf("no sweeps\n");
+    if (reply->sweeps_size() == 0) {
+      std::printf("no sweeps\n");
+    } else {
+      std::printf("%-32s %-9s %6s %-23s %9s %7s %-16s %-19s %-19s %8s  %s\n", "SWEEP", "STATE",
+                  "DONE", "TRAJECTORIES", "TRAJ/S", "ETA", "JOBS (RUNNING)", "SUBMITTED",
+                  "FINISHED", "DURATION", "SUBMITTER");
+    }
     for (const auto& s : reply->sweeps()) {
+      // Rates and durations from the stored submit and finish times: a finished sweep's
+      // figures stay put; only a running sweep has an ETA.
+      const bool running = s.state() == "running";
+      const double rate = s.trajectories_per_second();
+      const double eta =
+          running && rate > 0 ? (s.trajectories_total() - s.trajectories_done()) / rate : NAN;
+      const std::string jobs = std::to_string(s.jobs_done()) + "/" +
+                               std::to_string(s.jobs_total()) + " (" +
+                               std::to_string(s.jobs_running()) + ")";
       std::printf(
-          "%-32s %-10s %5.1f%%  %s  jobs %u/%u (%u running)  %s\n", s.sweep_id().c_str(),
+          "%-32s %-9s %5.1f%% %-23s %9s %7s %-16s %-19s %-19s %8s  %s\n", s.sweep_id().c_str(),
           s.state().c_str(),
           s.trajectories_total() ? 100.0 * s.trajectories_done() / s.trajectories_total() : 0.0,
-          ProgressReporter::Describe(ToProgress(s)).c_str(), s.jobs_done(), s.jobs_total(),
-          s.jobs_running(), s.submitter().c_str());
+          (Grouped(s.trajectories_done()) + "/" + Grouped(s.trajectories_total())).c_str(),
+          Grouped(static_cast<uint64_t>(rate)).c_str(), running ? Duration(eta).c_str() : "-",
+          jobs.c_str(), LocalTime(s.submitted_unix_ms()).c_str(),
+          s.finished_unix_ms() ? LocalTime(s.finished_unix_ms()).c_str() : "-",
+          Duration(s.elapsed_s()).c_str(), s.submitter().c_str());
     }
     *exit_code = 0;
   });

@@ -39,8 +39,13 @@ perch::v1::SweepStatus Coordinator::StatusOf(const SweepState& s) const {
   st.set_jobs_done(s.jobs_done);
   st.set_jobs_running(s.in_flight);
   for (uint64_t v : s.by_outcome) st.add_by_outcome(v);
-  const double elapsed = (clock_->NowMs() - s.started_ms) / 1000.0;
+  // From the stored submit and finish times: a finished sweep's figures stay put, and a
+  // coordinator restart does not reset them.
+  const int64_t end_ms = s.row.finished_ms > 0 ? s.row.finished_ms : clock_->WallMs();
+  const double elapsed = std::max<int64_t>(0, end_ms - s.row.submitted_ms) / 1000.0;
   st.set_elapsed_s(elapsed);
+  st.set_submitted_unix_ms(s.row.submitted_ms);
+  st.set_finished_unix_ms(s.row.finished_ms);
   st.set_trajectories_per_second(elapsed > 0 ? s.trajectories_done / elapsed : 0);
   st.set_submitter(s.row.submitter);
   st.set_error(s.row.error);

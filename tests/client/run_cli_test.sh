@@ -175,4 +175,14 @@ assert two["new_max_perch_vn"] > two["base_max_perch_vn"]
 PY
 for v in fig11-2x-normal-damping; do [ -s "$tmp/cmp-$v/compare.png" ] || fail "compare.png"; done
 
+# --- a path that is not a directory is said at once, not taken for a sweep id ------------
+PERCH_DDS_DOMAIN=231 "$perch" envelope "$tmp/nonexistent-dir" >"$tmp/nodir.out" 2>&1
+rc=$?
+if [ $rc = 2 ] && grep -q "nonexistent-dir: not a directory" "$tmp/nodir.out" &&
+   ! grep -qi "coordinator\|no sweep" "$tmp/nodir.out"; then
+  ok "perch envelope of a missing directory: exit 2, said at once"
+else
+  fail "perch envelope of a missing directory: exit $rc"; cat "$tmp/nodir.out"
+fi
+
 finish "run cli"

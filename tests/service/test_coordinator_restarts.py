@@ -64,6 +64,31 @@ def test(c):
     check(cells_exact(f"{dist}/envelope.json", 100), "per-cell n is not exact")
     print(f"ok   envelope identical to perch run (results by epoch {epochs})")
 
+    # perch status of the finished sweep: a header, figures from the stored submit and
+    # finish times that neither fall as time passes nor jump after another restart, no ETA.
+    def row(sweep_id):
+        lines = c.perch("status", sweep_id).stdout.splitlines()
+        check(lines[0].split()[:3] == ["SWEEP", "STATE", "DONE"], f"no header: {lines}")
+        return lines[1]
+    first = row(sid)
+    time.sleep(1.5)
+    check(row(sid) == first, f"a finished sweep's status changed with time:\n{first}\n{row(sid)}")
+    c.coordinator.kill()
+    c.coordinator.popen.wait()
+    c.start_coordinator(name="coordinator-5")
+    check(row(sid) == first, f"a finished sweep's status changed after a restart:\n{first}\n{row(sid)}")
+    (sub, fin), = c.db_query("SELECT submitted_ms, finished_ms FROM sweeps WHERE sweep_id = ?", sid)
+    f = first.split()
+    check(f[1] == "complete" and f[5] == "-", f"state / ETA: {first}")
+    rate = int(f[4].replace(",", ""))
+    check(abs(rate - 75600 / ((fin - sub) / 1000)) <= 1, f"rate {rate} for {(fin - sub) / 1000} s")
+    print(f"ok   perch status of the finished sweep stays put (time, restart): {first}")
+    other = c.submit(sweep)
+    c.perch("cancel", other)
+    f = row(other).split()
+    check(f[1] == "cancelled" and f[5] == "-", f"a cancelled sweep shows an ETA: {f}")
+    print("ok   a cancelled sweep shows no ETA")
+
 
 if __name__ == "__main__":
     main(test, "coordinator-restarts", 41)
