@@ -2,7 +2,8 @@
 a solver_error): it must never contribute to a real sweep. A coordinator not in bench mode
 refuses it (perch_rejected_messages_total{reason="bench_worker"}, not listed by
 `perch workers`), the real worker does all the work and the envelope is byte-identical to
-`perch run`. A coordinator started with --bench-null-jobs accepts it (scheduler benchmarks)."""
+`perch run`. A coordinator started with --bench-null-jobs accepts it (scheduler benchmarks).
+Also: a worker with no coordinator logs on which domain and configuration it waits."""
 
 import os
 
@@ -17,9 +18,13 @@ tangential_velocity: {min: 0.0, max: 1.0, count: 6}
 
 
 def test(c):
-    c.start_coordinator()
+    # Workers started before any coordinator say where they are waiting for one.
     c.start_worker("bench", threads=2, args=["--bench-null-jobs"])
-    c.start_worker("real")
+    real = c.start_worker("real")
+    c.wait_until("the worker's waiting line", lambda: f"waiting for a coordinator on DDS domain "
+                 f"{c.domain} (the built-in loopback configuration)" in open(real.log_path).read(), 20)
+    print("ok   a worker without a coordinator logs the domain and configuration it waits on")
+    c.start_coordinator()
     c.wait_workers(1)
     m = c.wait_until("the bench worker refused", lambda: (lambda m: m if m.get(
         'perch_rejected_messages_total{reason="bench_worker"}', 0) > 0 else None)(c.metrics()), 20)

@@ -42,11 +42,18 @@ void ServiceWorker::Run(const std::atomic<bool>* stop) {
   for (int i = 0; i < options_.threads; ++i) threads_.emplace_back([this] { RunnerLoop(); });
   int64_t next_status = 0;
   std::vector<service::Message> inbox;
+  next_waiting_log_ms_ = NowMs() + 3000;
   while (!stop->load()) {
     inbox.clear();
     if (Status st = bus_->Receive(&inbox, 50); !st.ok()) spdlog::warn("receive: {}", st.message());
     for (const auto& m : inbox) Handle(m);
     const int64_t now = NowMs();
+    if (!coordinator_alive_ && now >= next_waiting_log_ms_) {
+      // Say where we look, so a wrong domain or configuration shows in the log.
+      spdlog::info("waiting for a coordinator on DDS domain {} ({})", options_.domain,
+                   options_.dds_config_source);
+      next_waiting_log_ms_ = now + 30000;
+    }
     if (now >= next_status) {
       PublishStatus();
       next_status = now + 500;
@@ -73,11 +80,19 @@ void ServiceWorker::DropOlderThan(uint64_t epoch) {
 }
 
 void ServiceWorker::Handle(const service::Message& m) {
-  if (!m.alive) return;
+  if (!m.alive) {
+    if (m.topic == service::Topic::kCoordinator && coordinator_alive_) {
+      coordinator_alive_ = false;
+      next_waiting_log_ms_ = NowMs() + 3000;
+      spdlog::warn("the coordinator is gone (its liveliness lease expired): waiting for one");
+    }
+    return;
+  }
   switch (m.topic) {
     case service::Topic::kCoordinator: {
       perch::v1::CoordinatorStatus st;
       if (!st.ParseFromString(m.payload)) return;
+      coordinator_alive_ = true;
       std::lock_guard<std::mutex> lock(mu_);
       if (st.epoch() > epoch_) {
         if (epoch_ != 0) spdlog::info("new coordinator (epoch {})", st.epoch());

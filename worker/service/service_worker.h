@@ -33,6 +33,9 @@ struct WorkerOptions {
   /// Fault injection for tests: after this many jobs, runner threads hang (the messaging
   /// thread, and so DDS liveliness, stays alive). 0 = never.
   int test_hang_after_jobs = 0;
+  /// Where it looks for a coordinator, for the "waiting for a coordinator" log line.
+  uint32_t domain = 0;
+  std::string dds_config_source = "the built-in loopback configuration";
 };
 
 class ServiceWorker {
@@ -66,6 +69,8 @@ class ServiceWorker {
   // (sweep, job) -> newest (epoch, attempt) taken. Attempts count from 1 again in every
   // epoch: a new coordinator's attempt 1 is new work, not a replay of the old one's.
   std::map<std::pair<std::string, uint64_t>, std::pair<uint64_t, uint32_t>> seen_;
+  bool coordinator_alive_ = false;  // messaging thread only
+  int64_t next_waiting_log_ms_ = 0;
   uint64_t epoch_ = 0;
   bool stopping_ = false;
   std::vector<std::thread> threads_;

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <thread>
 
 #include "build_info.h"
@@ -62,6 +63,12 @@ int main(int argc, char** argv) {
   options.name = name;
   options.bench_null_jobs = null_jobs;
   options.test_hang_after_jobs = hang_after;
+  options.domain = perch::service::ResolveDomain(domain);
+  if (!config_file.empty()) {
+    options.dds_config_source = "Cyclone config " + config_file;
+  } else if (const char* env = std::getenv("PERCH_DDS_CONFIG"); env && *env) {
+    options.dds_config_source = std::string("Cyclone config $PERCH_DDS_CONFIG=") + env;
+  }
   perch::service::BusOptions bo;
   bo.domain = perch::service::ResolveDomain(domain);
   bo.config_xml = *config;
