@@ -6,12 +6,16 @@
 
 1. The same sweep embedded (`perch run --threads 2`) and distributed (coordinator + 2
    single-thread workers on loopback), interleaved, medians of N: the ratio.
-2. The scheduler alone: workers that answer jobs without simulating (--bench-null-jobs),
+2. The scheduler alone: workers that answer jobs without simulating (--bench-null-jobs, on
+   workers and coordinator),
    one-cell jobs: jobs per second through the coordinator and SQLite.
 3. Throughput against job size (cells per job) on the real sweep: the default's basis.
 4. (--security, instead of 1-3) The cost of DDS Security: the same sweep on a plain service
    and on a secured one (deploy/security/make-lab-pki.sh defaults: encrypted RTPS messages,
    submessages and payloads), coordinator + the same workers each, interleaved, medians.
+5. (--restarts, instead of 1-3) Recovery: the same sweep with no coordinator restart and
+   with two (SIGKILL when a third and two thirds of its jobs are stored, restarted on the
+   same database 1 s later, the workers running throughout), interleaved, medians: the ratio.
 Times are the coordinator's own (submit to complete, from its database), not polling.
 """
 
@@ -22,6 +26,7 @@ import shutil
 import statistics
 import subprocess
 import sys
+import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "service"))
 from harness import Cluster  # noqa: E402
@@ -48,6 +53,45 @@ def run_distributed(c, path, *extra, config=None):
     if w.returncode != 0:
         raise RuntimeError(f"watch {sid}: {w.returncode} {w.stderr}")
     return sweep_seconds(c, sid)
+
+
+def restart_cost(args):
+    """Coordinator + 2 single-thread workers (domain 66); a sweep without restarts, then the
+    same sweep with two coordinator restarts, interleaved."""
+    c = Cluster("bench-restarts", 66)
+    try:
+        c.start_coordinator(name="coordinator-0")
+        c.start_worker("w1")
+        c.start_worker("w2")
+        c.wait_workers(2)
+        sweep = c.write_sweep("sweep.yaml", SWEEP.format(samples=args.samples))
+        plain, restarted = [], []
+        n = 0
+        for _ in range(args.repeat):
+            plain.append(run_distributed(c, sweep))
+            sid = c.submit(sweep)
+            total = c.db_query("SELECT jobs_total FROM sweeps WHERE sweep_id = ?", sid)[0][0]
+            for k in (1, 2):
+                c.wait_until("jobs stored", lambda: c.db_query(
+                    "SELECT COUNT(*) FROM results WHERE sweep_id = ?", sid)[0][0] >= k * total / 3,
+                    600, 0.02)
+                c.coordinator.kill()
+                c.coordinator.popen.wait()
+                time.sleep(1)
+                n += 1
+                c.start_coordinator(name=f"coordinator-{n}")
+            w = c.watch(sid)
+            if w.returncode != 0:
+                raise RuntimeError(f"watch {sid}: {w.returncode} {w.stderr}")
+            restarted.append(sweep_seconds(c, sid))
+        p, r = statistics.median(plain), statistics.median(restarted)
+        print(f"sweep: 756 cells x {args.samples} samples, coordinator + 2 workers x1, "
+              f"{args.repeat} repeats (medians)")
+        print(f"no restart            : {p:.2f} s (runs {', '.join(f'{x:.2f}' for x in plain)})")
+        print(f"two coordinator kills : {r:.2f} s (runs {', '.join(f'{x:.2f}' for x in restarted)})")
+        print(f"restarted / plain     : {r / p:.2f}x")
+    finally:
+        c.stop_all()
 
 
 def security_cost(args):
@@ -100,7 +144,12 @@ def main():
     ap.add_argument("--workers", type=int, default=2, help="workers per service (--security)")
     ap.add_argument("--cells-per-job", type=int, default=None,
                     help="job size of the --security sweeps (default: the coordinator's)")
+    ap.add_argument("--restarts", action="store_true",
+                    help="only the sweep with two coordinator restarts vs none (domain 66)")
     args = ap.parse_args()
+    if args.restarts:
+        restart_cost(args)
+        return
     if args.security:
         security_cost(args)
         return
@@ -137,7 +186,7 @@ def main():
         # 2. scheduler alone
         c2 = Cluster("bench-null", 45)
         try:
-            c2.start_coordinator()
+            c2.start_coordinator(args=["--bench-null-jobs"])
             c2.start_worker("n1", args=["--bench-null-jobs"])
             c2.start_worker("n2", args=["--bench-null-jobs"])
             c2.wait_workers(2)

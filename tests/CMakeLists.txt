@@ -46,6 +46,9 @@ add_test(NAME calibration_study_test
 set_tests_properties(calibration_study_test PROPERTIES
   ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
   TIMEOUT 3000 RUN_SERIAL TRUE)
+add_test(NAME set_rule_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/set_rule_cli_test.sh $<TARGET_FILE:perch>
+                 ${CMAKE_SOURCE_DIR})
 add_test(NAME run_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})
@@ -54,7 +57,8 @@ add_test(NAME run_cli_test
 add_executable(perch-dds-inject service/dds_inject.cc)
 target_link_libraries(perch-dds-inject PRIVATE perch_transport perch_store CLI11::CLI11)
 foreach(t distributed worker_death coordinator_death two_hosts bad_input store_failure hung_worker
-          calibrate_service)
+          calibrate_service forged_result bench_worker
+          coordinator_restarts loaded_machine schema_migration)
   add_test(NAME service_${t}_test
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/test_${t}.py)
   set_tests_properties(service_${t}_test PROPERTIES

@@ -3,7 +3,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <memory>
 #include <thread>
 
@@ -19,7 +21,8 @@
 namespace perch::cli {
 namespace {
 
-StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f) {
+StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f,
+                                                          const char* command) {
   auto config = service::LoadDdsConfig(f.dds_config);
   if (!config.ok()) return config.status();
   service::ClientOptions o;
@@ -27,6 +30,13 @@ StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f)
   o.config_xml = *config;
   o.reply_timeout_ms = f.timeout_s * 1000;
   o.connect_timeout_ms = std::min(o.reply_timeout_ms, 8000);
+  // A coordinator that stops answering (killed, restarting): say that we wait, and how long.
+  o.on_waiting = [command, domain = o.domain, timeout_s = f.timeout_s](int waited_ms) {
+    std::fprintf(stderr,
+                 "\nperch %s: no reply from the coordinator on DDS domain %u for %d s (stopped "
+                 "or restarting?): waiting for it, up to %d s (--timeout)\n",
+                 command, domain, waited_ms / 1000, timeout_s);
+  };
   return service::ServiceClient::Connect(o);
 }
 
@@ -49,6 +59,17 @@ runner::Progress ToProgress(const perch::v1::SweepStatus& s) {
   }
   p.elapsed_s = s.elapsed_s();
   return p;
+}
+
+// "2026-12-17 23:41:07" in local time; "-" for 0.
+std::string LocalTime(int64_t unix_ms) {
+  if (unix_ms <= 0) return "-";
+  const std::time_t t = static_cast<std::time_t>(unix_ms / 1000);
+  std::tm tm{};
+  localtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%d %H:%M:%S", &tm);
+  return buf;
 }
 
 std::string UserName() {
@@ -90,7 +111,7 @@ void AddSubmitCommand(CLI::App& app, int* exit_code) {
       *exit_code = Fail("submit", spec.status(), 2);
       return;
     }
-    auto client = Connect(o->flags);
+    auto client = Connect(o->flags, "submit");
     if (!client.ok()) {
       *exit_code = Fail("submit", client.status(), 1);
       return;
@@ -121,7 +142,7 @@ void AddStatusCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("id", o->id, "one sweep (default: all)");
   AddServiceFlags(cmd, &o->flags);
   cmd->callback([o, exit_code] {
-    auto client = Connect(o->flags);
+    auto client = Connect(o->flags, "status");
     if (!client.ok()) {
       *exit_code = Fail("status", client.status(), 1);
       return;
@@ -133,14 +154,32 @@ void AddStatusCommand(CLI::App& app, int* exit_code) {
       *exit_code = ReplyFailure("status", reply.status());
       return;
     }
-    if (reply->sweeps_size() == 0) std::printf("no sweeps\n");
+    if (reply->sweeps_size() == 0) {
+      std::printf("no sweeps\n");
+    } else {
+      std::printf("%-32s %-9s %6s %-23s %9s %7s %-16s %-19s %-19s %8s  %s\n", "SWEEP", "STATE",
+                  "DONE", "TRAJECTORIES", "TRAJ/S", "ETA", "JOBS (RUNNING)", "SUBMITTED",
+                  "FINISHED", "DURATION", "SUBMITTER");
+    }
     for (const auto& s : reply->sweeps()) {
+      // Rates and durations from the stored submit and finish times: a finished sweep's
+      // figures stay put; only a running sweep has an ETA.
+      const bool running = s.state() == "running";
+      const double rate = s.trajectories_per_second();
+      const double eta =
+          running && rate > 0 ? (s.trajectories_total() - s.trajectories_done()) / rate : NAN;
+      const std::string jobs = std::to_string(s.jobs_done()) + "/" +
+                               std::to_string(s.jobs_total()) + " (" +
+                               std::to_string(s.jobs_running()) + ")";
       std::printf(
-          "%-32s %-10s %5.1f%%  %s  jobs %u/%u (%u running)  %s\n", s.sweep_id().c_str(),
+          "%-32s %-9s %5.1f%% %-23s %9s %7s %-16s %-19s %-19s %8s  %s\n", s.sweep_id().c_str(),
           s.state().c_str(),
           s.trajectories_total() ? 100.0 * s.trajectories_done() / s.trajectories_total() : 0.0,
-          ProgressReporter::Describe(ToProgress(s)).c_str(), s.jobs_done(), s.jobs_total(),
-          s.jobs_running(), s.submitter().c_str());
+          (Grouped(s.trajectories_done()) + "/" + Grouped(s.trajectories_total())).c_str(),
+          Grouped(static_cast<uint64_t>(rate)).c_str(), running ? Duration(eta).c_str() : "-",
+          jobs.c_str(), LocalTime(s.submitted_unix_ms()).c_str(),
+          s.finished_unix_ms() ? LocalTime(s.finished_unix_ms()).c_str() : "-",
+          Duration(s.elapsed_s()).c_str(), s.submitter().c_str());
     }
     *exit_code = 0;
   });
@@ -157,7 +196,7 @@ void AddWatchCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("id", o->id, "sweep id")->required();
   AddServiceFlags(cmd, &o->flags);
   cmd->callback([o, exit_code] {
-    auto client = Connect(o->flags);
+    auto client = Connect(o->flags, "watch");
     if (!client.ok()) {
       *exit_code = Fail("watch", client.status(), 1);
       return;
@@ -195,7 +234,7 @@ void AddCancelCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("id", o->id, "sweep id")->required();
   AddServiceFlags(cmd, &o->flags);
   cmd->callback([o, exit_code] {
-    auto client = Connect(o->flags);
+    auto client = Connect(o->flags, "cancel");
     if (!client.ok()) {
       *exit_code = Fail("cancel", client.status(), 1);
       return;
@@ -217,7 +256,7 @@ void AddWorkersCommand(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand("workers", "Workers connected to the coordinator");
   AddServiceFlags(cmd, flags.get());
   cmd->callback([flags, exit_code] {
-    auto client = Connect(*flags);
+    auto client = Connect(*flags, "workers");
     if (!client.ok()) {
       *exit_code = Fail("workers", client.status(), 1);
       return;
@@ -273,7 +312,7 @@ Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
 
 StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& flags,
                                                           const perch::v1::SweepSpec& resolved) {
-  auto client = Connect(flags);
+  auto client = Connect(flags, "calibrate");
   if (!client.ok()) return client.status();
   perch::v1::ClientRequest req;
   *req.mutable_submit()->mutable_spec() = resolved;
@@ -306,7 +345,7 @@ int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const 
     if (!trials.ok()) return Fail("envelope", trials.status(), 2);
     measured = trials::Summarise(*trials);
   }
-  auto client = Connect(flags);
+  auto client = Connect(flags, "envelope");
   if (!client.ok()) return Fail("envelope", client.status(), 1);
   perch::v1::SweepSpec spec;
   std::vector<runner::CellAggregate> cells;

@@ -42,11 +42,18 @@ void ServiceWorker::Run(const std::atomic<bool>* stop) {
   for (int i = 0; i < options_.threads; ++i) threads_.emplace_back([this] { RunnerLoop(); });
   int64_t next_status = 0;
   std::vector<service::Message> inbox;
+  next_waiting_log_ms_ = NowMs() + 3000;
   while (!stop->load()) {
     inbox.clear();
     if (Status st = bus_->Receive(&inbox, 50); !st.ok()) spdlog::warn("receive: {}", st.message());
     for (const auto& m : inbox) Handle(m);
     const int64_t now = NowMs();
+    if (!coordinator_alive_ && now >= next_waiting_log_ms_) {
+      // Say where we look, so a wrong domain or configuration shows in the log.
+      spdlog::info("waiting for a coordinator on DDS domain {} ({})", options_.domain,
+                   options_.dds_config_source);
+      next_waiting_log_ms_ = now + 30000;
+    }
     if (now >= next_status) {
       PublishStatus();
       next_status = now + 500;
@@ -73,11 +80,19 @@ void ServiceWorker::DropOlderThan(uint64_t epoch) {
 }
 
 void ServiceWorker::Handle(const service::Message& m) {
-  if (!m.alive) return;
+  if (!m.alive) {
+    if (m.topic == service::Topic::kCoordinator && coordinator_alive_) {
+      coordinator_alive_ = false;
+      next_waiting_log_ms_ = NowMs() + 3000;
+      spdlog::warn("the coordinator is gone (its liveliness lease expired): waiting for one");
+    }
+    return;
+  }
   switch (m.topic) {
     case service::Topic::kCoordinator: {
       perch::v1::CoordinatorStatus st;
       if (!st.ParseFromString(m.payload)) return;
+      coordinator_alive_ = true;
       std::lock_guard<std::mutex> lock(mu_);
       if (st.epoch() > epoch_) {
         if (epoch_ != 0) spdlog::info("new coordinator (epoch {})", st.epoch());
@@ -131,8 +146,9 @@ void ServiceWorker::Handle(const service::Message& m) {
       }
       // Transient-local history may replay an assignment: take each attempt once.
       auto& taken = seen_[{a.sweep_id(), a.job_id()}];
-      if (taken >= a.attempt() && taken != 0) return;
-      taken = a.attempt();
+      const std::pair<uint64_t, uint32_t> this_one{a.epoch(), a.attempt()};
+      if (taken >= this_one) return;
+      taken = this_one;
       if (cancelled_.count(a.sweep_id())) return;
       QueuedJob job{a, std::make_shared<std::atomic<bool>>(false)};
       if (programs_.count(a.sweep_id())) {
@@ -259,6 +275,7 @@ void ServiceWorker::PublishStatus() {
   rate_last_traj_ = traj;
   st.set_trajectories_per_second(rate_);
   st.set_version(kPerchVersion);
+  st.set_bench_null_jobs(options_.bench_null_jobs);
   if (Status s = bus_->PublishMessage(service::Topic::kWorkerStatus, options_.worker_id, st);
       !s.ok()) {
     spdlog::warn("status: {}", s.message());
