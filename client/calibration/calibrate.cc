@@ -600,8 +600,10 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     if (vts.size() == 1) {
       const double vt = *vts.begin();
       vts.insert(vt + 0.2);
-      if (vt >= 0.2) vts.insert(vt - 0.2);
-      else vts.insert(vt + 0.4);
+      if (vt >= 0.2)
+        vts.insert(vt - 0.2);
+      else
+        vts.insert(vt + 0.4);
     }
     sweep.mutable_normal_velocity()->set_min(vn_lo);
     sweep.mutable_normal_velocity()->set_max(vn_hi);

@@ -86,8 +86,8 @@ StatusOr<PosteriorDraws> SamplePosterior(Fitter* fitter, const Scored& s, double
 
 void PredictiveInterval(const PosteriorDraws& p, int samples, size_t i, uint32_t n, int* lo,
                         int* hi, double* mean_p, double dispersion) {
-  const double inv = 1.0 / (samples + 2) +
-                     (n > 1 ? std::max(0.0, dispersion - 1) / (n - 1.0) : 0.0);
+  const double inv =
+      1.0 / (samples + 2) + (n > 1 ? std::max(0.0, dispersion - 1) / (n - 1.0) : 0.0);
   const double kappa = std::max(1e-3, 1.0 / inv - 1);
   std::vector<double> pmf(n + 1, 0.0);
   double mp = 0;

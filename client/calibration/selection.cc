@@ -172,6 +172,27 @@ StatusOr<std::vector<Step>> Selection::Run(const Scored& baseline) {
       steps.push_back(std::move(st));
       break;
     }
+    // The best by AICc among those that pass AICc and fresh draws: if held-out deviance
+    // rejects it while it accepts another, the two criteria disagree on the best.
+    int aicc_best = -1;
+    for (size_t i = 0; i < st.tried.size() && aicc_best < 0; ++i) {
+      const auto& v = st.vs[i];
+      if (v.aicc_gain / v.dispersion >= r.min_aicc_gain &&
+          v.confirmed_gain / v.dispersion >= r.min_confirmed_gain)
+        aicc_best = static_cast<int>(i);
+    }
+    if (aicc_best >= 0 && aicc_best != winners[0]) {
+      st.outcome = "ambiguous";
+      st.rivals = {aicc_best, winners[0]};
+      st.reason = "AICc and fresh draws prefer " +
+                  st.tried[static_cast<size_t>(aicc_best)].candidate.newest() +
+                  ", held-out deviance rejects it (" +
+                  st.vs[static_cast<size_t>(aicc_best)].why_not + ") and accepts " +
+                  st.tried[static_cast<size_t>(winners[0])].candidate.newest() +
+                  ": the criteria disagree";
+      steps.push_back(std::move(st));
+      break;
+    }
     const int a = winners[0];
     const Scored& best = st.tried[static_cast<size_t>(a)];
     const double chat = st.vs[static_cast<size_t>(a)].dispersion;

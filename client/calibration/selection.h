@@ -16,7 +16,8 @@
 //     it, and held-out deviance does not prefer another beating candidate by 2 c-hat or
 //     more; the next step starts from the model with it;
 //   - `ambiguous` otherwise (two candidates the data cannot separate, or two criteria that
-//     disagree), with the rivals; the search stops;
+//     disagree: held-out deviance rejects the best by AICc and fresh draws while it accepts
+//     another, or prefers another winner by 2 c-hat), with the rivals; the search stops;
 //   - `none` when nothing beats the current model; the search stops.
 // Every candidate is first fitted without restarts; the few that could win are polished to
 // convergence (restarts until one gains < 0.25 log-likelihood) before they are compared.
