@@ -8,3 +8,5 @@ target_link_libraries(perch-bench-trajectory PRIVATE perch_cli_lib benchmark::be
 add_executable(perch-bench-sweep sweep_bench.cc)
 target_link_libraries(perch-bench-sweep PRIVATE perch_cli_lib)
 target_compile_definitions(perch-bench-sweep PRIVATE PERCH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_executable(perch-digest result_digest.cc)
+target_link_libraries(perch-digest PRIVATE perch_cli_lib)

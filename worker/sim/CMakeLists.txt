@@ -2,6 +2,7 @@
 add_library(perch_sim STATIC
   outcome.cc
   simulator.cc
+  fixed_nvector.cc
 )
 target_include_directories(perch_sim PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_sim PUBLIC perch_model ${PERCH_SUNDIALS_TARGETS})

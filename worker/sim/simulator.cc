@@ -18,6 +18,7 @@
 
 #include "build_info.h"
 #include "worker/model/forces.h"
+#include "worker/sim/fixed_nvector.h"
 
 namespace perch::sim {
 namespace {
@@ -118,8 +119,8 @@ namespace {
 int Rhs(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
   auto* run = static_cast<RunContext*>(user);
   const CompiledModel& m = *run->model;
-  const double* z = N_VGetArrayPointer(zv);
-  double* zd = N_VGetArrayPointer(zdotv);
+  const double* z = FixedData(zv);
+  double* zd = FixedData(zdotv);
   const State st = ToState(z);
   Kinematics kin;
   model::ComputeKinematics(m, st, &kin);
@@ -148,10 +149,10 @@ constexpr double kCloseForce = 1e-3;  // N
 // call, which would break the no-allocation guarantee of a trajectory.)
 int DenseJacobian(sunrealtype t, N_Vector z, N_Vector fz, SUNMatrix jac, void* user, N_Vector tmp1,
                   N_Vector tmp2, N_Vector /*tmp3*/) {
-  const double* zp = N_VGetArrayPointer(z);
-  const double* fp = N_VGetArrayPointer(fz);
-  double* shifted = N_VGetArrayPointer(tmp1);
-  const double* fshift = N_VGetArrayPointer(tmp2);
+  const double* zp = FixedData(z);
+  const double* fp = FixedData(fz);
+  double* shifted = FixedData(tmp1);
+  const double* fshift = FixedData(tmp2);
   constexpr double kSqrtEps = 1.4901161193847656e-08;
   constexpr double kScale[kNumState] = {1e-2, 1e-2, 1e-1, 1.0, 1.0, 10.0, 1e-2};
   for (int i = 0; i < kNumState; ++i) shifted[i] = zp[i];
@@ -182,7 +183,7 @@ int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
   auto* run = static_cast<RunContext*>(user);
   const CompiledModel& m = *run->model;
   const Modes& md = run->modes;
-  const double* z = N_VGetArrayPointer(zv);
+  const double* z = FixedData(zv);
   const State st = ToState(z);
   Kinematics kin;
   model::ComputeKinematics(m, st, &kin);
@@ -333,9 +334,10 @@ struct Simulator::Impl {
 
 Simulator::Impl::Impl() {
   Check(SUNContext_Create(nullptr, &ctx), "SUNContext_Create");
-  z = N_VNew_Serial(kNumState, ctx);
-  atol = N_VNew_Serial(kNumState, ctx);
-  if (z == nullptr || atol == nullptr) throw std::runtime_error("N_VNew_Serial failed");
+  static_assert(kNumState == kFixedVectorLength, "the state vector has a fixed length");
+  z = NewFixedVector(ctx);
+  atol = NewFixedVector(ctx);
+  if (z == nullptr || atol == nullptr) throw std::runtime_error("NewFixedVector failed");
   N_VConst(0.0, z);
   N_VConst(1e-8, atol);
 }
@@ -356,7 +358,7 @@ Simulator::Impl::~Impl() {
 // sets tolerances and the root functions for this trajectory.
 Backend Simulator::Impl::Prepare(const CompiledModel& m) {
   const perch::v1::Solver& solver = m.solver;
-  double* at = N_VGetArrayPointer(atol);
+  double* at = FixedData(atol);
   at[0] = at[1] = solver.atol_position();
   at[2] = solver.atol_angle();
   at[3] = at[4] = solver.atol_velocity();
@@ -464,7 +466,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     }
     s0.y = solver.initial_clearance() - lowest;
   }
-  double* zp = N_VGetArrayPointer(z);
+  double* zp = FixedData(z);
   zp[0] = s0.x;
   zp[1] = s0.y;
   zp[2] = s0.theta;
