@@ -1,96 +1,20 @@
 #include "worker/model/forces.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace perch::model {
-namespace {
-
-// z component of r x F in the plane.
-inline double Cross(const Vec2& r, const Vec2& f) { return r.x() * f.y() - r.y() * f.x(); }
-
-// Velocity of a point at lever arm r from the centre of mass: v + omega x r.
-inline Vec2 PointVelocity(const State& s, const Vec2& r) {
-  return {s.vx - s.omega * r.y(), s.vy + s.omega * r.x()};
-}
-
-}  // namespace
-
 Vec2 GravityInSurfaceFrame(double surface_angle_rad, double g) {
   return {-g * std::sin(surface_angle_rad), -g * std::cos(surface_angle_rad)};
 }
 
-void ComputeKinematics(const CompiledModel& m, const State& st, Kinematics* k) {
-  k->c = std::cos(st.theta);
-  k->s = std::sin(st.theta);
-  const Vec2 p(st.x, st.y);
-  // M = R(theta) (0, -h_m): the bottom of the collapsed mechanism.
-  k->r_mech = Vec2(m.mechanism_depth * k->s, -m.mechanism_depth * k->c);
-  k->p_mech = p + k->r_mech;
-  k->v_mech = PointVelocity(st, k->r_mech);
-  k->wall_delta = -k->p_mech.y();
-  k->wall_delta_rate = -k->v_mech.y();
-  // Foam mounts at R(theta) (+-L, -h); each foam column reaches L_nf towards the surface.
-  for (int i = 0; i < 2; ++i) {
-    const double bx = i == 0 ? m.arm_length : -m.arm_length;
-    const double by = -m.foam_mount_depth;
-    k->r_foam[i] = Vec2(k->c * bx - k->s * by, k->s * bx + k->c * by);
-    k->p_foam[i] = p + k->r_foam[i];
-    k->v_foam[i] = PointVelocity(st, k->r_foam[i]);
-    k->foam_delta[i] = m.foam_length - k->p_foam[i].y();
-    k->foam_delta_rate[i] = -k->v_foam[i].y();
-  }
-}
-
-void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& modes, const State& st,
-                   const Kinematics& k, ForceBreakdown* f) {
-  f->gravity = m.mass * gravity;
-
-  // Engagement spring F_C, acting on M along the normal while the truss collapses.
-  if (modes.phase == Phase::kEngaging) {
-    f->collapse = Vec2(0, m.collapse_stiffness * (m.stroke - k.p_mech.y()));
-  } else {
-    f->collapse.setZero();
-  }
-
-  // Foam pairs: unilateral spring-damper normal, viscous tangential.
-  for (int i = 0; i < 2; ++i) {
-    if (m.foam_enabled && modes.foam_in[i]) {
-      f->foam[i] = Vec2(-m.foam_tangential_damping * k.v_foam[i].x(), FoamNormalForce(m, k, i));
-    } else {
-      f->foam[i].setZero();
-    }
-  }
-
-  // Wall on the collapsed mechanism.
-  if (modes.wall_in) {
-    f->wall = Vec2(-m.wall_tangential_damping * k.v_mech.x(), WallNormalForce(m, k));
-  } else {
-    f->wall.setZero();
-  }
-
-  // Rebound spring between M and the latched gripper: linear, zero length at the latch
-  // position. In compression (y_M < 0) it acts in parallel with the wall contact, which is
-  // 67x stiffer, so only its tension reaches the pads (PadLoad N < 0 is no pull).
-  if (modes.phase == Phase::kLatched) {
-    const Vec2 r(k.p_mech.x() - modes.anchor_x, k.p_mech.y());
-    f->rebound = -m.rebound_stiffness * r - m.rebound_damping * k.v_mech;
-    f->pad_load = PadLoad{-f->rebound.x(), -f->rebound.y()};
-  } else {
-    f->rebound.setZero();
-    f->pad_load = PadLoad{};
-  }
-
-  // Effects add their forces (to the truss force, or at the centre of mass) before the sum.
-  f->effect.setZero();
-  f->effect_torque = 0;
+void AddEffectForces(const CompiledModel& m, const Modes& modes, const State& st,
+                     const Kinematics& k, ForceBreakdown* f) {
   for (int i = 0; i < m.effects.count; ++i) {
     const ActiveEffect& a = m.effects.items[i];
     a.effect->AddForces(a, m, modes, st, k, f);
   }
-
-  f->total = f->gravity + f->collapse + f->foam[0] + f->foam[1] + f->wall + f->rebound + f->effect;
-  f->torque = Cross(k.r_mech, f->collapse + f->wall + f->rebound) + Cross(k.r_foam[0], f->foam[0]) +
-              Cross(k.r_foam[1], f->foam[1]) + f->effect_torque;
 }
 
 Vec2 EffectiveGravity(const CompiledModel& m, double surface_angle_rad) {
@@ -234,6 +158,40 @@ double SafeEnergyBound(const CompiledModel& m, const Vec2& gravity) {
   constexpr double kMargin = 1e-5;  // J, covers the pitch minimisation's tolerance
   return (d * d - f0.squaredNorm()) / (2.0 * m.rebound_stiffness) +
          MinPitchPotential(m, gravity, r_y_max) - kMargin;
+}
+
+void SafeEnergyBoundCache::MakeKey(const CompiledModel& m, const Vec2& gravity, Key* key) {
+  // Everything SafeEnergyBound() and the functions it calls read (keep in step with it).
+  const double scalars[] = {m.mass,
+                            gravity.x(),
+                            gravity.y(),
+                            m.mechanism_depth,
+                            m.foam_enabled ? 1.0 : 0.0,
+                            m.arm_length,
+                            m.foam_mount_depth,
+                            m.foam_length,
+                            m.foam_stiffness,
+                            m.rebound_stiffness,
+                            MaxLoadFractionGain(m),
+                            m.limit().BoundarySagitta()};
+  static_assert(sizeof(scalars) == sizeof(key->scalars));
+  std::memcpy(key->scalars, scalars, sizeof(scalars));
+  const LimitSurface& ls = m.limit();
+  key->boundary_size = ls.BoundarySize();
+  for (int i = 0; i < ls.BoundarySize(); ++i) key->boundary[i] = ls.BoundaryPoint(i);
+}
+
+double SafeEnergyBoundCache::Get(const CompiledModel& m, const Vec2& gravity) {
+  MakeKey(m, gravity, &probe_);
+  const size_t points = sizeof(PadLoad) * static_cast<size_t>(std::max(probe_.boundary_size, 0));
+  if (probe_.boundary_size == key_.boundary_size &&
+      std::memcmp(probe_.scalars, key_.scalars, sizeof(key_.scalars)) == 0 &&
+      std::memcmp(probe_.boundary.data(), key_.boundary.data(), points) == 0) {
+    return value_;
+  }
+  value_ = SafeEnergyBound(m, gravity);
+  key_ = probe_;
+  return value_;
 }
 
 }  // namespace perch::model

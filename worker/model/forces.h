@@ -14,6 +14,7 @@
 // printed equations, is in ASSUMPTIONS.md.
 #pragma once
 
+#include <array>
 #include <cmath>
 
 #include "worker/model/compiled_model.h"
@@ -34,8 +35,38 @@ double PadLoadFraction(const CompiledModel& m, const State& s, PadLoad load);
 /// The largest factor PadLoadFraction() can apply over any state.
 double MaxLoadFractionGain(const CompiledModel& m);
 
-/// Contact-point geometry and velocities for `state`.
-void ComputeKinematics(const CompiledModel& m, const State& state, Kinematics* kin);
+namespace internal {
+// z component of r x F in the plane.
+inline double Cross(const Vec2& r, const Vec2& f) { return r.x() * f.y() - r.y() * f.x(); }
+// Velocity of a point at lever arm r from the centre of mass: v + omega x r.
+inline Vec2 PointVelocity(const State& s, const Vec2& r) {
+  return {s.vx - s.omega * r.y(), s.vy + s.omega * r.x()};
+}
+}  // namespace internal
+
+/// Contact-point geometry and velocities for `state`. Inline: the simulator's right-hand
+/// side and event functions call it for every evaluation.
+inline void ComputeKinematics(const CompiledModel& m, const State& st, Kinematics* k) {
+  k->c = std::cos(st.theta);
+  k->s = std::sin(st.theta);
+  const Vec2 p(st.x, st.y);
+  // M = R(theta) (0, -h_m): the bottom of the collapsed mechanism.
+  k->r_mech = Vec2(m.mechanism_depth * k->s, -m.mechanism_depth * k->c);
+  k->p_mech = p + k->r_mech;
+  k->v_mech = internal::PointVelocity(st, k->r_mech);
+  k->wall_delta = -k->p_mech.y();
+  k->wall_delta_rate = -k->v_mech.y();
+  // Foam mounts at R(theta) (+-L, -h); each foam column reaches L_nf towards the surface.
+  for (int i = 0; i < 2; ++i) {
+    const double bx = i == 0 ? m.arm_length : -m.arm_length;
+    const double by = -m.foam_mount_depth;
+    k->r_foam[i] = Vec2(k->c * bx - k->s * by, k->s * bx + k->c * by);
+    k->p_foam[i] = p + k->r_foam[i];
+    k->v_foam[i] = internal::PointVelocity(st, k->r_foam[i]);
+    k->foam_delta[i] = m.foam_length - k->p_foam[i].y();
+    k->foam_delta_rate[i] = -k->v_foam[i].y();
+  }
+}
 
 /// Normal force foam pair i would exert if in contact (k_f d + b_f (1 + g d) ddot), N; g is
 /// zero unless the hunt_crossley effect is on.
@@ -50,9 +81,70 @@ inline double WallNormalForce(const CompiledModel& m, const Kinematics& kin) {
   return m.wall_stiffness * kin.wall_delta + m.wall_normal_damping * kin.wall_delta_rate;
 }
 
+/// Calls every enabled effect's AddForces().
+void AddEffectForces(const CompiledModel& m, const Modes& modes, const State& state,
+                     const Kinematics& kin, ForceBreakdown* f);
+
+/// Every force and the total wrench, for the given modes. With kEffects false the enabled
+/// effects are not called: only for models with none (m.effects.count == 0), where both
+/// give the same bits. Inline, so that a caller needing only the total wrench (the
+/// right-hand side) pays only for it.
+template <bool kEffects>
+inline void ComputeForcesT(const CompiledModel& m, const Vec2& gravity, const Modes& modes,
+                           const State& st, const Kinematics& k, ForceBreakdown* f) {
+  f->gravity = m.mass * gravity;
+
+  // Engagement spring F_C, acting on M along the normal while the truss collapses.
+  if (modes.phase == Phase::kEngaging) {
+    f->collapse = Vec2(0, m.collapse_stiffness * (m.stroke - k.p_mech.y()));
+  } else {
+    f->collapse.setZero();
+  }
+
+  // Foam pairs: unilateral spring-damper normal, viscous tangential.
+  for (int i = 0; i < 2; ++i) {
+    if (m.foam_enabled && modes.foam_in[i]) {
+      f->foam[i] = Vec2(-m.foam_tangential_damping * k.v_foam[i].x(), FoamNormalForce(m, k, i));
+    } else {
+      f->foam[i].setZero();
+    }
+  }
+
+  // Wall on the collapsed mechanism.
+  if (modes.wall_in) {
+    f->wall = Vec2(-m.wall_tangential_damping * k.v_mech.x(), WallNormalForce(m, k));
+  } else {
+    f->wall.setZero();
+  }
+
+  // Rebound spring between M and the latched gripper: linear, zero length at the latch
+  // position. In compression (y_M < 0) it acts in parallel with the wall contact, which is
+  // 67x stiffer, so only its tension reaches the pads (PadLoad N < 0 is no pull).
+  if (modes.phase == Phase::kLatched) {
+    const Vec2 r(k.p_mech.x() - modes.anchor_x, k.p_mech.y());
+    f->rebound = -m.rebound_stiffness * r - m.rebound_damping * k.v_mech;
+    f->pad_load = PadLoad{-f->rebound.x(), -f->rebound.y()};
+  } else {
+    f->rebound.setZero();
+    f->pad_load = PadLoad{};
+  }
+
+  // Effects add their forces (to the truss force, or at the centre of mass) before the sum.
+  f->effect.setZero();
+  f->effect_torque = 0;
+  if (kEffects) AddEffectForces(m, modes, st, k, f);
+
+  using internal::Cross;
+  f->total = f->gravity + f->collapse + f->foam[0] + f->foam[1] + f->wall + f->rebound + f->effect;
+  f->torque = Cross(k.r_mech, f->collapse + f->wall + f->rebound) + Cross(k.r_foam[0], f->foam[0]) +
+              Cross(k.r_foam[1], f->foam[1]) + f->effect_torque;
+}
+
 /// Every force and the total wrench, for the given modes (effects included).
-void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& modes,
-                   const State& state, const Kinematics& kin, ForceBreakdown* f);
+inline void ComputeForces(const CompiledModel& m, const Vec2& gravity, const Modes& modes,
+                          const State& state, const Kinematics& kin, ForceBreakdown* f) {
+  ComputeForcesT<true>(m, gravity, modes, state, kin, f);
+}
 
 /// Mechanical energy after the latch, J: kinetic + gravity (relative to the anchor) +
 /// rebound spring + foam and wall springs wherever compressed. Non-increasing in time when
@@ -63,6 +155,26 @@ double LatchedEnergy(const CompiledModel& m, const Vec2& gravity, const Modes& m
 /// A lower bound on LatchedEnergy() over every configuration whose pad load lies on the
 /// limit surface: while the energy is below it, the pads cannot fail any more.
 double SafeEnergyBound(const CompiledModel& m, const Vec2& gravity);
+
+/// Remembers SafeEnergyBound() for the last inputs it saw (its cost, a pitch minimisation
+/// of ~150 sines and cosines, is that of several trajectory segments; a sweep asks for the
+/// same model and surface again and again). The key is every value SafeEnergyBound() reads,
+/// compared bit for bit, so a hit returns exactly what the call would. Not thread-safe:
+/// one per simulator.
+class SafeEnergyBoundCache {
+ public:
+  double Get(const CompiledModel& m, const Vec2& gravity);
+
+ private:
+  struct Key {
+    double scalars[12] = {};
+    int boundary_size = -1;
+    std::array<PadLoad, LimitSurface::kMaxBoundaryPoints> boundary{};
+  };
+  static void MakeKey(const CompiledModel& m, const Vec2& gravity, Key* key);
+  Key key_, probe_;
+  double value_ = 0;
+};
 
 /// Truss jam test at touchdown (Fig. 3): the tip's velocity direction, measured from the
 /// inward normal, must stay below 90 deg - theta_t - atan(mu).

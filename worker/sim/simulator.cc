@@ -116,7 +116,10 @@ namespace {
 // ---------------------------------------------------------------------------------------
 // SUNDIALS callbacks.
 
-int Rhs(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
+// The right-hand side. kEffects false: a model without effects (no effect hooks called, so
+// the force terms stay in registers); the same bits as with kEffects true for such a model.
+template <bool kEffects>
+int RhsT(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
   auto* run = static_cast<RunContext*>(user);
   const CompiledModel& m = *run->model;
   const double* z = FixedData(zv);
@@ -125,7 +128,7 @@ int Rhs(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
   Kinematics kin;
   model::ComputeKinematics(m, st, &kin);
   ForceBreakdown f;
-  model::ComputeForces(m, run->gravity, run->modes, st, kin, &f);
+  model::ComputeForcesT<kEffects>(m, run->gravity, run->modes, st, kin, &f);
   zd[0] = st.vx;
   zd[1] = st.vy;
   zd[2] = st.omega;
@@ -136,6 +139,7 @@ int Rhs(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
   zd[6] = -f.collapse.y() * kin.v_mech.y();
   return 0;
 }
+constexpr ARKRhsFn Rhs = RhsT<true>;
 
 // A contact that has opened closes again only once it would push with at least this force.
 // Without it a foam point grazing the surface while the vehicle recedes at the foam's own
@@ -176,9 +180,63 @@ inline double ContactEvent(bool in_contact, double stiffness, double delta, doub
   return std::min((stiffness > 0 ? stiffness : 1.0) * delta, force - kCloseForce);
 }
 
-// Event functions. Also samples the figures that are maxima over the trajectory: the
-// integrator evaluates g at every step end, so maxima are taken over step ends and the
-// iterates of root location.
+// Pieces of the event functions, shared by the full set (CVODE) and the per-phase sets
+// (ERKStep), so both compute the same values.
+
+// Foam pairs i = 0, 1 into g[0], g[1].
+inline void FoamEvents(const CompiledModel& m, const Modes& md, const Kinematics& kin, double* g,
+                       PendingMaxima::Sample* sample) {
+  for (int i = 0; i < 2; ++i) {
+    if (!m.foam_enabled) {
+      g[i] = 1.0;
+      continue;
+    }
+    g[i] = ContactEvent(md.foam_in[i], m.foam_stiffness, kin.foam_delta[i],
+                        model::FoamNormalForce(m, kin, i));
+    sample->foam_compression = std::max(sample->foam_compression, kin.foam_delta[i]);
+  }
+}
+
+// After the latch: wall, limit surface, energy stop and load peak into g[0..3].
+template <bool kEffects>
+inline void LatchedEvents(const RunContext& run, const CompiledModel& m, const Modes& md,
+                          const State& st, const Kinematics& kin, double* g,
+                          PendingMaxima::Sample* sample) {
+  g[0] = ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta, model::WallNormalForce(m, kin));
+  ForceBreakdown f;
+  model::ComputeForcesT<kEffects>(m, run.gravity, md, st, kin, &f);
+  const double fraction = model::PadLoadFraction(m, st, f.pad_load);
+  g[1] = 1.0 - fraction;
+  sample->load_fraction = fraction;
+  sample->pad_force = std::hypot(f.pad_load.shear, std::max(f.pad_load.normal, 0.0));
+  g[2] =
+      run.energy_stop ? model::LatchedEnergy(m, run.gravity, md, st, kin) - run.safe_energy : 1.0;
+  // Rate of change of the load fraction (analytic, for an undamped spring dF/dt =
+  // k_r v_M): its zero from above is a peak. A detection-only root: the dynamics do not
+  // change there, so no re-initialisation. Below 5% of the limit (e.g. the spring in
+  // compression, where the fraction is flat) peaks do not matter and the function would
+  // sit on zero.
+  g[3] = fraction > 0.05
+             ? m.limit().FractionRate(f.pad_load, {m.rebound_stiffness * kin.v_mech.x(),
+                                                   m.rebound_stiffness * kin.v_mech.y()})
+             : 1.0;
+}
+
+// The enabled effects' event functions from g[0].
+inline void EffectEvents(const CompiledModel& m, const Modes& md, const State& st,
+                         const Kinematics& kin, double* g) {
+  int k = 0;
+  for (int i = 0; i < m.effects.count; ++i) {
+    const auto& a = m.effects.items[i];
+    a.effect->Events(a, m, md, st, kin, g + k);
+    k += a.effect->num_events();
+  }
+}
+
+// Event functions (all of them, in the order of enum Root; those of other phases are
+// constant). Also samples the figures that are maxima over the trajectory: the integrator
+// evaluates g at every step end, so maxima are taken over step ends and the iterates of
+// root location.
 int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
   auto* run = static_cast<RunContext*>(user);
   const CompiledModel& m = *run->model;
@@ -195,36 +253,11 @@ int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
       md.phase == Phase::kLatched && run->wall_released && !run->rebound_peak_seen;
   g[kTurnBack] = (md.phase == Phase::kEngaging || watch_peak) ? -kin.v_mech.y() : 1.0;
   PendingMaxima::Sample sample{t, 0, 0, 0};
-  for (int i = 0; i < 2; ++i) {
-    if (!m.foam_enabled) {
-      g[kFoam0 + i] = 1.0;
-      continue;
-    }
-    g[kFoam0 + i] = ContactEvent(md.foam_in[i], m.foam_stiffness, kin.foam_delta[i],
-                                 model::FoamNormalForce(m, kin, i));
-    sample.foam_compression = std::max(sample.foam_compression, kin.foam_delta[i]);
-  }
+  FoamEvents(m, md, kin, g + kFoam0, &sample);
+  static_assert(kFoam1 == kFoam0 + 1 && kLimit == kWall + 1 && kEnergy == kWall + 2 &&
+                kLoadPeak == kWall + 3);
   if (md.phase == Phase::kLatched) {
-    g[kWall] =
-        ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta, model::WallNormalForce(m, kin));
-    ForceBreakdown f;
-    model::ComputeForces(m, run->gravity, md, st, kin, &f);
-    const double fraction = model::PadLoadFraction(m, st, f.pad_load);
-    g[kLimit] = 1.0 - fraction;
-    sample.load_fraction = fraction;
-    sample.pad_force = std::hypot(f.pad_load.shear, std::max(f.pad_load.normal, 0.0));
-    g[kEnergy] = run->energy_stop
-                     ? model::LatchedEnergy(m, run->gravity, md, st, kin) - run->safe_energy
-                     : 1.0;
-    // Rate of change of the load fraction (analytic, for an undamped spring dF/dt =
-    // k_r v_M): its zero from above is a peak. A detection-only root: the dynamics do not
-    // change there, so no re-initialisation. Below 5% of the limit (e.g. the spring in
-    // compression, where the fraction is flat) peaks do not matter and the function would
-    // sit on zero.
-    g[kLoadPeak] = fraction > 0.05
-                       ? m.limit().FractionRate(f.pad_load, {m.rebound_stiffness * kin.v_mech.x(),
-                                                             m.rebound_stiffness * kin.v_mech.y()})
-                       : 1.0;
+    LatchedEvents<true>(*run, m, md, st, kin, g + kWall, &sample);
   } else {
     g[kWall] = 1.0;
     g[kLimit] = 1.0;
@@ -232,14 +265,58 @@ int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
     g[kLoadPeak] = 1.0;
   }
   run->pending.Add(run->figures, sample);
-  int k = kBaseRoots;
-  for (int i = 0; i < m.effects.count; ++i) {
-    const auto& a = m.effects.items[i];
-    a.effect->Events(a, m, md, st, kin, g + k);
-    k += a.effect->num_events();
-  }
+  EffectEvents(m, md, st, kin, g + kBaseRoots);
   return 0;
 }
+
+// The event functions of one phase only (ERKStep keeps an integrator per phase): the
+// root finder then neither evaluates nor scans the functions that are constant in this
+// phase. Which enum Root each slot is: kPhaseRoots[phase]; the effects' functions follow.
+constexpr int kMaxPhaseRoots = 7;
+struct PhaseRootLayout {
+  int count;
+  int root[kMaxPhaseRoots];
+};
+constexpr PhaseRootLayout kPhaseRoots[3] = {
+    {3, {kTip, kFoam0, kFoam1}},
+    {4, {kLatch, kTurnBack, kFoam0, kFoam1}},
+    {7, {kTurnBack, kFoam0, kFoam1, kWall, kLimit, kEnergy, kLoadPeak}},
+};
+
+template <Phase P, bool kEffects>
+int PhaseRoots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
+  auto* run = static_cast<RunContext*>(user);
+  const CompiledModel& m = *run->model;
+  const Modes& md = run->modes;
+  const double* z = FixedData(zv);
+  const State st = ToState(z);
+  Kinematics kin;
+  model::ComputeKinematics(m, st, &kin);
+  PendingMaxima::Sample sample{t, 0, 0, 0};
+  if constexpr (P == Phase::kApproach) {
+    g[0] = kin.p_mech.y() - m.stroke;
+    FoamEvents(m, md, kin, g + 1, &sample);
+  } else if constexpr (P == Phase::kEngaging) {
+    g[0] = kin.p_mech.y();
+    g[1] = -kin.v_mech.y();
+    FoamEvents(m, md, kin, g + 2, &sample);
+  } else {
+    g[0] = run->wall_released && !run->rebound_peak_seen ? -kin.v_mech.y() : 1.0;
+    FoamEvents(m, md, kin, g + 1, &sample);
+    LatchedEvents<kEffects>(*run, m, md, st, kin, g + 3, &sample);
+  }
+  run->pending.Add(run->figures, sample);
+  if (kEffects) EffectEvents(m, md, st, kin, g + kPhaseRoots[static_cast<int>(P)].count);
+  return 0;
+}
+
+// PhaseRoots instantiations: [effects][phase].
+constexpr ARKRootFn kPhaseRootFns[2][3] = {
+    {PhaseRoots<Phase::kApproach, false>, PhaseRoots<Phase::kEngaging, false>,
+     PhaseRoots<Phase::kLatched, false>},
+    {PhaseRoots<Phase::kApproach, true>, PhaseRoots<Phase::kEngaging, true>,
+     PhaseRoots<Phase::kLatched, true>},
+};
 
 void SilentErrorHandler(int error_code, const char* module, const char* function, char* msg,
                         void* user) {
@@ -256,13 +333,24 @@ void Check(int flag, const char* what) {
 }
 
 // A thin adapter over CVODE and ARKODE/ERKStep so the event loop is written once.
+// ERKStep runs one integrator per phase, each with only that phase's event functions
+// (kPhaseRoots); CVODE one integrator with all of them (enum Root).
 struct Backend {
   perch::v1::Solver::Method method = perch::v1::Solver::ADAMS;
-  void* mem = nullptr;
+  void* mem = nullptr;  // the integrator of the current phase
+  void* erk_phase[3] = {nullptr, nullptr, nullptr};
+  ARKRhsFn rhs = Rhs;  // ERKStep: RhsT<false> for a model without effects
+  int effect_events = 0;
+  Phase phase = Phase::kApproach;
 
   bool erk() const { return method == perch::v1::Solver::ERK_DP; }
+  // Switches to the phase's integrator (ERKStep; CVODE keeps its one). Re-initialise next.
+  void SelectPhase(Phase p) {
+    phase = p;
+    if (erk()) mem = erk_phase[static_cast<int>(p)];
+  }
   int Reinit(double t0, N_Vector z) const {
-    return erk() ? ERKStepReInit(mem, Rhs, t0, z) : CVodeReInit(mem, t0, z);
+    return erk() ? ERKStepReInit(mem, rhs, t0, z) : CVodeReInit(mem, t0, z);
   }
   int SetStopTime(double t) const {
     return erk() ? ERKStepSetStopTime(mem, t) : CVodeSetStopTime(mem, t);
@@ -288,8 +376,17 @@ struct Backend {
   }
   bool IsRoot(int flag) const { return flag == (erk() ? ARK_ROOT_RETURN : CV_ROOT_RETURN); }
   bool IsStop(int flag) const { return flag == (erk() ? ARK_TSTOP_RETURN : CV_TSTOP_RETURN); }
+  // Root directions in the order of enum Root (then the effects'), whatever the layout.
   int RootInfo(int* found) const {
-    return erk() ? ERKStepGetRootInfo(mem, found) : CVodeGetRootInfo(mem, found);
+    if (!erk()) return CVodeGetRootInfo(mem, found);
+    int compact[kMaxPhaseRoots + model::EffectSet::kMax * model::Effect::kMaxEvents];
+    const int flag = ERKStepGetRootInfo(mem, compact);
+    if (flag < 0) return flag;
+    const PhaseRootLayout& layout = kPhaseRoots[static_cast<int>(phase)];
+    std::fill(found, found + kBaseRoots + effect_events, 0);
+    for (int i = 0; i < layout.count; ++i) found[layout.root[i]] = compact[i];
+    for (int e = 0; e < effect_events; ++e) found[kBaseRoots + e] = compact[layout.count + e];
+    return flag;
   }
   // Counters restart at every re-initialisation: called once per segment.
   void AccumulateStats(Figures* f) const {
@@ -318,11 +415,14 @@ struct Simulator::Impl {
   N_Vector atol = nullptr;
   void* cvode_adams = nullptr;
   void* cvode_bdf = nullptr;
-  void* erk = nullptr;
+  void* erk[3] = {nullptr, nullptr, nullptr};  // one per phase
   SUNNonlinearSolver fixed_point = nullptr;
   SUNMatrix dense = nullptr;
   SUNLinearSolver dense_solver = nullptr;
-  int roots_adams = -1, roots_bdf = -1, roots_erk = -1;  // root counts initialised
+  int roots_adams = -1, roots_bdf = -1;  // root counts initialised
+  int roots_erk[3] = {-1, -1, -1};
+  ARKRootFn root_fn_erk[3] = {nullptr, nullptr, nullptr};
+  model::SafeEnergyBoundCache safe_energy;
   RunContext run;
   int rootsfound[kMaxRoots] = {};
 
@@ -345,7 +445,9 @@ Simulator::Impl::Impl() {
 Simulator::Impl::~Impl() {
   if (cvode_adams) CVodeFree(&cvode_adams);
   if (cvode_bdf) CVodeFree(&cvode_bdf);
-  if (erk) ERKStepFree(&erk);
+  for (void*& e : erk) {
+    if (e) ERKStepFree(&e);
+  }
   if (fixed_point) SUNNonlinSolFree(fixed_point);
   if (dense_solver) SUNLinSolFree(dense_solver);
   if (dense) SUNMatDestroy(dense);
@@ -385,15 +487,17 @@ Backend Simulator::Impl::Prepare(const CompiledModel& m) {
       roots_initialised = &roots_bdf;
       break;
     case perch::v1::Solver::ERK_DP:
-      if (!erk) {
-        erk = ERKStepCreate(Rhs, 0.0, z, ctx);
-        if (!erk) throw std::runtime_error("ERKStepCreate failed");
-        Check(ERKStepSetTableNum(erk, ARKODE_DORMAND_PRINCE_7_4_5), "ERKStepSetTableNum");
-        Check(ERKStepSetInterpolantDegree(erk, kErkInterpolantDegree),
+      for (int p = 0; p < 3; ++p) {
+        if (erk[p]) continue;
+        erk[p] = ERKStepCreate(Rhs, 0.0, z, ctx);
+        if (!erk[p]) throw std::runtime_error("ERKStepCreate failed");
+        Check(ERKStepSetTableNum(erk[p], ARKODE_DORMAND_PRINCE_7_4_5), "ERKStepSetTableNum");
+        Check(ERKStepSetInterpolantDegree(erk[p], kErkInterpolantDegree),
               "ERKStepSetInterpolantDegree");
       }
-      be.mem = erk;
-      roots_initialised = &roots_erk;
+      for (int p = 0; p < 3; ++p) be.erk_phase[p] = erk[p];
+      be.rhs = m.effects.count == 0 ? RhsT<false> : RhsT<true>;
+      be.effect_events = m.effects.num_events;
       break;
     default:
       if (!cvode_adams) {
@@ -407,19 +511,30 @@ Backend Simulator::Impl::Prepare(const CompiledModel& m) {
       be.mem = cvode_adams;
       roots_initialised = &roots_adams;
   }
+  be.SelectPhase(Phase::kApproach);
+  if (be.erk()) {
+    // Every phase's integrator gets this trajectory's settings; the later ones are
+    // re-initialised when their phase begins.
+    for (int p = 0; p < 3; ++p) {
+      void* mem = erk[p];
+      Check(ERKStepSetUserData(mem, &run), "ERKStepSetUserData");
+      Check(ERKStepSVtolerances(mem, solver.rtol(), atol), "ERKStepSVtolerances");
+      Check(ERKStepSetMaxNumSteps(mem, solver.max_steps()), "ERKStepSetMaxNumSteps");
+      Check(ERKStepSetErrHandlerFn(mem, SilentErrorHandler, &run), "ERKStepSetErrHandlerFn");
+      const int n = kPhaseRoots[p].count + m.effects.num_events;
+      const ARKRootFn fn = kPhaseRootFns[m.effects.count == 0 ? 0 : 1][p];
+      if (roots_erk[p] != n || root_fn_erk[p] != fn) {
+        // A new count reallocates (a new function alone does not): only on change.
+        Check(ERKStepRootInit(mem, n, fn), "ERKStepRootInit");
+        Check(ERKStepSetNoInactiveRootWarn(mem), "ERKStepSetNoInactiveRootWarn");
+        roots_erk[p] = n;
+        root_fn_erk[p] = fn;
+      }
+    }
+  }
   Check(be.Reinit(0.0, z), "ReInit");
   Check(be.SetInitStep(0.0), "SetInitStep");
-  if (be.erk()) {
-    Check(ERKStepSetUserData(be.mem, &run), "ERKStepSetUserData");
-    Check(ERKStepSVtolerances(be.mem, solver.rtol(), atol), "ERKStepSVtolerances");
-    Check(ERKStepSetMaxNumSteps(be.mem, solver.max_steps()), "ERKStepSetMaxNumSteps");
-    Check(ERKStepSetErrHandlerFn(be.mem, SilentErrorHandler, &run), "ERKStepSetErrHandlerFn");
-    if (*roots_initialised != nroots) {  // re-initialising roots reallocates: only on change
-      Check(ERKStepRootInit(be.mem, nroots, Roots), "ERKStepRootInit");
-      Check(ERKStepSetNoInactiveRootWarn(be.mem), "ERKStepSetNoInactiveRootWarn");
-      *roots_initialised = nroots;
-    }
-  } else {
+  if (!be.erk()) {
     Check(CVodeSetUserData(be.mem, &run), "CVodeSetUserData");
     Check(CVodeSVtolerances(be.mem, solver.rtol(), atol), "CVodeSVtolerances");
     Check(CVodeSetMaxNumSteps(be.mem, solver.max_steps()), "CVodeSetMaxNumSteps");
@@ -474,7 +589,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
   zp[4] = s0.vy;
   zp[5] = s0.omega;
   zp[6] = 0.0;
-  const Backend be = Prepare(m);
+  Backend be = Prepare(m);
 
   // --- Event loop: integrate to the next root or stop time, switch modes, re-initialise.
   Modes& md = run.modes;
@@ -606,7 +721,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     // dynamics changes here, so no re-initialisation.
     if (!done && run.energy_stop_allowed && !run.energy_stop && run.rebound_peak_seen &&
         run.load_peak_seen) {
-      run.safe_energy = model::SafeEnergyBound(m, run.gravity);
+      run.safe_energy = safe_energy.Get(m, run.gravity);
       if (model::LatchedEnergy(m, run.gravity, md, st, kin) < run.safe_energy) {
         std::snprintf(result.message, sizeof(result.message),
                       "perched: past the first rebound peak the remaining energy cannot load "
@@ -697,6 +812,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     // The right-hand side changed: restart the integrator at the root.
     const double h_last = be.LastStep();
     be.AccumulateStats(&fig);
+    be.SelectPhase(md.phase);
     if (be.Reinit(t, z) < 0 || be.SetInitStep(kRestartStepFraction * h_last) < 0 ||
         be.SetStopTime(t_stop) < 0) {
       std::snprintf(result.message, sizeof(result.message), "re-initialisation failed: %s",
