@@ -27,7 +27,11 @@ Vec2 EffectiveGravity(const CompiledModel& m, double surface_angle_rad) {
 }
 
 double PadLoadFraction(const CompiledModel& m, const State& s, PadLoad load) {
-  double f = m.limit().LoadFraction(load) * m.load_fraction_gain;
+  return ScaleLoadFraction(m, s, m.limit().LoadFraction(load));
+}
+
+double ScaleLoadFraction(const CompiledModel& m, const State& s, double surface_fraction) {
+  double f = surface_fraction * m.load_fraction_gain;
   if (m.effects.dynamic_gain) {
     for (int i = 0; i < m.effects.count; ++i) {
       const ActiveEffect& a = m.effects.items[i];

@@ -32,6 +32,8 @@ Vec2 EffectiveGravity(const CompiledModel& m, double surface_angle_rad);
 /// The pad load's fraction of the limit surface, with the effects that count it more
 /// (limit_scale, peel_moment). 1 = the pads peel.
 double PadLoadFraction(const CompiledModel& m, const State& s, PadLoad load);
+/// PadLoadFraction() given the limit surface's own fraction m.limit().LoadFraction(load).
+double ScaleLoadFraction(const CompiledModel& m, const State& s, double surface_fraction);
 /// The largest factor PadLoadFraction() can apply over any state.
 double MaxLoadFractionGain(const CompiledModel& m);
 
@@ -45,10 +47,12 @@ inline Vec2 PointVelocity(const State& s, const Vec2& r) {
 }  // namespace internal
 
 /// Contact-point geometry and velocities for `state`. Inline: the simulator's right-hand
-/// side and event functions call it for every evaluation.
-inline void ComputeKinematics(const CompiledModel& m, const State& st, Kinematics* k) {
-  k->c = std::cos(st.theta);
-  k->s = std::sin(st.theta);
+/// side and event functions call it for every evaluation. This form takes c = cos(theta) and s =
+/// sin(theta).
+inline void ComputeKinematics(const CompiledModel& m, const State& st, double c, double s,
+                              Kinematics* k) {
+  k->c = c;
+  k->s = s;
   const Vec2 p(st.x, st.y);
   // M = R(theta) (0, -h_m): the bottom of the collapsed mechanism.
   k->r_mech = Vec2(m.mechanism_depth * k->s, -m.mechanism_depth * k->c);
@@ -66,6 +70,10 @@ inline void ComputeKinematics(const CompiledModel& m, const State& st, Kinematic
     k->foam_delta[i] = m.foam_length - k->p_foam[i].y();
     k->foam_delta_rate[i] = -k->v_foam[i].y();
   }
+}
+
+inline void ComputeKinematics(const CompiledModel& m, const State& st, Kinematics* k) {
+  ComputeKinematics(m, st, std::cos(st.theta), std::sin(st.theta), k);
 }
 
 /// Normal force foam pair i would exert if in contact (k_f d + b_f (1 + g d) ddot), N; g is

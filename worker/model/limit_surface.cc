@@ -89,13 +89,16 @@ double SuperellipseLimitSurface::LoadFraction(PadLoad load) const {
 }
 
 double SuperellipseLimitSurface::FractionRate(PadLoad load, PadLoad rate) const {
+  return FractionRate(load, rate, LoadFraction(load));
+}
+
+double SuperellipseLimitSurface::FractionRate(PadLoad load, PadLoad rate, double f) const {
   // f = (a^p + b^p)^(1/p), a = |S|/S_max, b = max(N, 0)/N_max:
   // df = f^(1-p) (a^(p-1) da + b^(p-1) db).
   const double a = std::fabs(load.shear) * inv_shear_max_;
   const double b = std::max(load.normal, 0.0) * inv_normal_max_;
   const double da = (load.shear >= 0 ? rate.shear : -rate.shear) * inv_shear_max_;
   const double db = load.normal > 0 ? rate.normal * inv_normal_max_ : 0.0;
-  const double f = LoadFraction(load);
   if (f == 0) return 0;
   if (is_ellipse_) return (a * da + b * db) / f;
   return std::pow(f, 1 - p_) * (std::pow(a, p_ - 1) * da + std::pow(b, p_ - 1) * db);

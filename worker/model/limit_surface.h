@@ -42,6 +42,11 @@ class LimitSurface {
   /// Rate of change of f at `load` when the load changes at `rate` (N/s): the analytic
   /// directional derivative grad f . rate, used to locate peaks of the load fraction.
   virtual double FractionRate(PadLoad load, PadLoad rate) const = 0;
+  /// As FractionRate(), given `fraction` = LoadFraction(load) (the simulator's event
+  /// functions have it already; surfaces whose rate needs it do not compute it again).
+  virtual double FractionRate(PadLoad load, PadLoad rate, double /*fraction*/) const {
+    return FractionRate(load, rate);
+  }
 
   /// Points on the boundary from (+S_max, 0) over the top to (-S_max, 0), in order. The
   /// polyline through them lies inside the surface; BoundarySagitta() bounds how far the
@@ -75,6 +80,7 @@ class SuperellipseLimitSurface final : public LimitSurface {
       : inv_shear_max_(1), inv_normal_max_(1), p_(2), is_ellipse_(true) {}
   double LoadFraction(PadLoad load) const override;
   double FractionRate(PadLoad load, PadLoad rate) const override;
+  double FractionRate(PadLoad load, PadLoad rate, double fraction) const override;
 
  private:
   double inv_shear_max_;
@@ -95,6 +101,7 @@ class PolygonLimitSurface final : public LimitSurface {
       const google::protobuf::RepeatedPtrField<perch::v1::LimitSurface::Point>& points);
   double LoadFraction(PadLoad load) const override;
   double FractionRate(PadLoad load, PadLoad rate) const override;
+  using LimitSurface::FractionRate;
 
  private:
   int EdgeFor(double angle) const;

@@ -6,3 +6,5 @@ add_library(perch_sim STATIC
 )
 target_include_directories(perch_sim PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_sim PUBLIC perch_model ${PERCH_SUNDIALS_TARGETS})
+# Bit-identical to nvector_serial only without fused multiply-adds (fixed_nvector.h).
+set_source_files_properties(fixed_nvector.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -1,13 +1,37 @@
 #include "worker/sim/fixed_nvector.h"
 
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 
 namespace perch::sim {
 namespace {
 
 constexpr int kN = kFixedVectorLength;
+// Elements stored (and processed by element-wise operations, in pairs): one of padding,
+// which no reduction reads.
+constexpr int kP = kFixedVectorStorage;
 
 inline double* D(N_Vector v) { return NV_DATA_S(v); }
+
+// Element-wise operations run on pairs of elements (GCC vector extension: SSE2 on x86-64,
+// each lane the same IEEE operation as the scalar code; fp-contract is off for this file,
+// see CMakeLists.txt, so no lane is ever fused into a multiply-add). Every pair is loaded
+// before it is stored, so z may be one of the operands.
+typedef double Pair __attribute__((vector_size(16)));
+inline Pair Load(const double* p) {
+  Pair r;
+  std::memcpy(&r, p, sizeof r);
+  return r;
+}
+inline Pair Splat(double c) { return Pair{c, c}; }
+template <class F>
+inline void Map(double* z, F f) {
+  for (int i = 0; i < kP; i += 2) {
+    const Pair r = f(i);
+    std::memcpy(z + i, &r, sizeof r);
+  }
+}
 
 // ---------------------------------------------------------------------------------------
 // Standard operations, each as nvector_serial computes it (special cases included: they
@@ -17,82 +41,64 @@ void LinearSum(sunrealtype a, N_Vector x, sunrealtype b, N_Vector y, N_Vector z)
   const double* xd = D(x);
   const double* yd = D(y);
   double* zd = D(z);
+  const Pair A = Splat(a), B = Splat(b);
   if (b == 1.0 && z == y) {  // y <- a x + y
     if (a == 1.0) {
-      for (int i = 0; i < kN; ++i) zd[i] += xd[i];
+      Map(zd, [&](int i) { return Load(zd + i) + Load(xd + i); });
     } else if (a == -1.0) {
-      for (int i = 0; i < kN; ++i) zd[i] -= xd[i];
+      Map(zd, [&](int i) { return Load(zd + i) - Load(xd + i); });
     } else {
-      for (int i = 0; i < kN; ++i) zd[i] += a * xd[i];
+      Map(zd, [&](int i) { return Load(zd + i) + A * Load(xd + i); });
     }
     return;
   }
   if (a == 1.0 && z == x) {  // x <- b y + x
     if (b == 1.0) {
-      for (int i = 0; i < kN; ++i) zd[i] += yd[i];
+      Map(zd, [&](int i) { return Load(zd + i) + Load(yd + i); });
     } else if (b == -1.0) {
-      for (int i = 0; i < kN; ++i) zd[i] -= yd[i];
+      Map(zd, [&](int i) { return Load(zd + i) - Load(yd + i); });
     } else {
-      for (int i = 0; i < kN; ++i) zd[i] += b * yd[i];
+      Map(zd, [&](int i) { return Load(zd + i) + B * Load(yd + i); });
     }
     return;
   }
   if (a == 1.0 && b == 1.0) {
-    for (int i = 0; i < kN; ++i) zd[i] = xd[i] + yd[i];
-    return;
+    Map(zd, [&](int i) { return Load(xd + i) + Load(yd + i); });
+  } else if (a == 1.0 && b == -1.0) {
+    Map(zd, [&](int i) { return Load(xd + i) - Load(yd + i); });
+  } else if (a == -1.0 && b == 1.0) {
+    Map(zd, [&](int i) { return Load(yd + i) - Load(xd + i); });
+  } else if (a == 1.0) {  // z = b y + x
+    Map(zd, [&](int i) { return (B * Load(yd + i)) + Load(xd + i); });
+  } else if (b == 1.0) {  // z = a x + y
+    Map(zd, [&](int i) { return (A * Load(xd + i)) + Load(yd + i); });
+  } else if (a == -1.0) {  // z = b y - x
+    Map(zd, [&](int i) { return (B * Load(yd + i)) - Load(xd + i); });
+  } else if (b == -1.0) {  // z = a x - y
+    Map(zd, [&](int i) { return (A * Load(xd + i)) - Load(yd + i); });
+  } else if (a == b) {
+    Map(zd, [&](int i) { return A * (Load(xd + i) + Load(yd + i)); });
+  } else if (a == -b) {
+    Map(zd, [&](int i) { return A * (Load(xd + i) - Load(yd + i)); });
+  } else {
+    Map(zd, [&](int i) { return (A * Load(xd + i)) + (B * Load(yd + i)); });
   }
-  if (a == 1.0 && b == -1.0) {
-    for (int i = 0; i < kN; ++i) zd[i] = xd[i] - yd[i];
-    return;
-  }
-  if (a == -1.0 && b == 1.0) {
-    for (int i = 0; i < kN; ++i) zd[i] = yd[i] - xd[i];
-    return;
-  }
-  if (a == 1.0) {  // z = b y + x
-    for (int i = 0; i < kN; ++i) zd[i] = (b * yd[i]) + xd[i];
-    return;
-  }
-  if (b == 1.0) {  // z = a x + y
-    for (int i = 0; i < kN; ++i) zd[i] = (a * xd[i]) + yd[i];
-    return;
-  }
-  if (a == -1.0) {  // z = b y - x
-    for (int i = 0; i < kN; ++i) zd[i] = (b * yd[i]) - xd[i];
-    return;
-  }
-  if (b == -1.0) {  // z = a x - y
-    for (int i = 0; i < kN; ++i) zd[i] = (a * xd[i]) - yd[i];
-    return;
-  }
-  if (a == b) {
-    for (int i = 0; i < kN; ++i) zd[i] = a * (xd[i] + yd[i]);
-    return;
-  }
-  if (a == -b) {
-    for (int i = 0; i < kN; ++i) zd[i] = a * (xd[i] - yd[i]);
-    return;
-  }
-  for (int i = 0; i < kN; ++i) zd[i] = (a * xd[i]) + (b * yd[i]);
 }
 
 void Const(sunrealtype c, N_Vector z) {
-  double* zd = D(z);
-  for (int i = 0; i < kN; ++i) zd[i] = c;
+  Map(D(z), [&](int) { return Splat(c); });
 }
 
 void Prod(N_Vector x, N_Vector y, N_Vector z) {
   const double* xd = D(x);
   const double* yd = D(y);
-  double* zd = D(z);
-  for (int i = 0; i < kN; ++i) zd[i] = xd[i] * yd[i];
+  Map(D(z), [&](int i) { return Load(xd + i) * Load(yd + i); });
 }
 
 void Div(N_Vector x, N_Vector y, N_Vector z) {
   const double* xd = D(x);
   const double* yd = D(y);
-  double* zd = D(z);
-  for (int i = 0; i < kN; ++i) zd[i] = xd[i] / yd[i];
+  Map(D(z), [&](int i) { return Load(xd + i) / Load(yd + i); });
 }
 
 // c x for c = 1 and -1 is exact, as the serial vector's copy and negation are.
@@ -100,31 +106,30 @@ void Scale(sunrealtype c, N_Vector x, N_Vector z) {
   const double* xd = D(x);
   double* zd = D(z);
   if (c == 1.0) {
-    if (z != x)
-      for (int i = 0; i < kN; ++i) zd[i] = xd[i];
+    if (z != x) Map(zd, [&](int i) { return Load(xd + i); });
   } else if (c == -1.0) {
-    for (int i = 0; i < kN; ++i) zd[i] = -xd[i];
+    Map(zd, [&](int i) { return -Load(xd + i); });
   } else {
-    for (int i = 0; i < kN; ++i) zd[i] = c * xd[i];
+    const Pair C = Splat(c);
+    Map(zd, [&](int i) { return C * Load(xd + i); });
   }
 }
 
 void Abs(N_Vector x, N_Vector z) {
   const double* xd = D(x);
   double* zd = D(z);
-  for (int i = 0; i < kN; ++i) zd[i] = std::fabs(xd[i]);
+  for (int i = 0; i < kP; ++i) zd[i] = std::fabs(xd[i]);
 }
 
 void Inv(N_Vector x, N_Vector z) {
   const double* xd = D(x);
-  double* zd = D(z);
-  for (int i = 0; i < kN; ++i) zd[i] = 1.0 / xd[i];
+  Map(D(z), [&](int i) { return Splat(1.0) / Load(xd + i); });
 }
 
 void AddConst(N_Vector x, sunrealtype b, N_Vector z) {
   const double* xd = D(x);
-  double* zd = D(z);
-  for (int i = 0; i < kN; ++i) zd[i] = xd[i] + b;
+  const Pair B = Splat(b);
+  Map(D(z), [&](int i) { return Load(xd + i) + B; });
 }
 
 sunrealtype WSqrSumLocal(N_Vector x, N_Vector w) {
@@ -163,7 +168,6 @@ sunrealtype Min(N_Vector x) {
 // computes: z = c0 X0, then z <- c_i X_i + z in order of i (an axpy, since b = 1, z = y).
 
 int LinearCombination(int nvec, sunrealtype* c, N_Vector* X, N_Vector z) {
-  double* zd = D(z);
   bool aliased = false;  // z is one of X[1..]: later terms read the partial sum
   for (int j = 1; j < nvec; ++j) aliased = aliased || X[j] == z;
   if (aliased) {
@@ -171,15 +175,23 @@ int LinearCombination(int nvec, sunrealtype* c, N_Vector* X, N_Vector z) {
     for (int j = 1; j < nvec; ++j) LinearSum(c[j], X[j], 1.0, z, z);
     return 0;
   }
-  double acc[kN];
+  static_assert(kP == 8);
   const double* x0 = D(X[0]);
-  for (int i = 0; i < kN; ++i) acc[i] = c[0] * x0[i];
+  const Pair c0 = Splat(c[0]);
+  Pair a0 = c0 * Load(x0), a1 = c0 * Load(x0 + 2), a2 = c0 * Load(x0 + 4), a3 = c0 * Load(x0 + 6);
   for (int j = 1; j < nvec; ++j) {
     const double* xj = D(X[j]);
-    const double cj = c[j];
-    for (int i = 0; i < kN; ++i) acc[i] += cj * xj[i];
+    const Pair cj = Splat(c[j]);
+    a0 += cj * Load(xj);
+    a1 += cj * Load(xj + 2);
+    a2 += cj * Load(xj + 4);
+    a3 += cj * Load(xj + 6);
   }
-  for (int i = 0; i < kN; ++i) zd[i] = acc[i];
+  double* zd = D(z);
+  std::memcpy(zd, &a0, sizeof a0);
+  std::memcpy(zd + 2, &a1, sizeof a1);
+  std::memcpy(zd + 4, &a2, sizeof a2);
+  std::memcpy(zd + 6, &a3, sizeof a3);
   return 0;
 }
 
@@ -189,9 +201,8 @@ int ScaleAddMulti(int nvec, sunrealtype* a, N_Vector x, N_Vector* Y, N_Vector* Z
   const double* xd = D(x);
   for (int j = 0; j < nvec; ++j) {
     const double* yd = D(Y[j]);
-    double* zd = D(Z[j]);
-    const double aj = a[j];
-    for (int i = 0; i < kN; ++i) zd[i] = (aj * xd[i]) + yd[i];
+    const Pair A = Splat(a[j]);
+    Map(D(Z[j]), [&](int i) { return (A * Load(xd + i)) + Load(yd + i); });
   }
   return 0;
 }
@@ -201,12 +212,33 @@ int ScaleVectorArray(int nvec, sunrealtype* c, N_Vector* X, N_Vector* Z) {
   return 0;
 }
 
+// Gives an empty serial vector its own storage of kP elements (zero).
+N_Vector WithStorage(N_Vector v) {
+  if (v == nullptr) return nullptr;
+  auto* data = static_cast<double*>(std::malloc(kP * sizeof(double)));
+  if (data == nullptr) {
+    N_VDestroy_Serial(v);
+    return nullptr;
+  }
+  for (int i = 0; i < kP; ++i) data[i] = 0.0;
+  NV_OWN_DATA_S(v) = SUNTRUE;  // N_VDestroy_Serial frees it
+  NV_DATA_S(v) = data;
+  return v;
+}
+
+N_Vector Clone(N_Vector w) { return WithStorage(N_VCloneEmpty_Serial(w)); }
+
 }  // namespace
 
 N_Vector NewFixedVector(SUNContext ctx) {
-  N_Vector v = N_VNew_Serial(kN, ctx);
+  N_Vector v = N_VNewEmpty_Serial(kN, ctx);
   if (v == nullptr) return nullptr;
   N_Vector_Ops ops = v->ops;
+  // Clones get the padded storage too; vectors without it (empty clones, foreign arrays)
+  // would be read past their end, so those operations are not offered.
+  ops->nvclone = Clone;
+  ops->nvcloneempty = nullptr;
+  ops->nvsetarraypointer = nullptr;
   ops->nvlinearsum = LinearSum;
   ops->nvconst = Const;
   ops->nvprod = Prod;
@@ -224,8 +256,7 @@ N_Vector NewFixedVector(SUNContext ctx) {
   ops->nvlinearcombination = LinearCombination;
   ops->nvscaleaddmulti = ScaleAddMulti;
   ops->nvscalevectorarray = ScaleVectorArray;
-  Const(0.0, v);
-  return v;
+  return WithStorage(v);
 }
 
 }  // namespace perch::sim

@@ -9,10 +9,12 @@
 // third of the instructions of a trajectory (worker/sim/INTEGRATION.md, "Profile").
 //
 // What. The vector *is* a serial vector (same content, same ID, so CVODE's dense linear
-// solver and every operation not overridden keep working, and clones inherit the
-// overrides through N_VCloneEmpty), with the hot operations replaced by fixed-length
-// versions, fused ones (linear combination, scale-add-multi, scale of a vector array)
-// included.
+// solver and every operation not overridden keep working), with the hot operations
+// replaced by fixed-length versions, fused ones (linear combination, scale-add-multi,
+// scale of a vector array) included. Its storage has one element of padding, so
+// element-wise operations run on pairs of elements; clones get the same storage, and
+// the operations that would attach foreign (unpadded) storage, N_VCloneEmpty and
+// N_VSetArrayPointer, are not offered.
 //
 // Bits. Every operation computes each element with the same IEEE operations in the same
 // order as nvector_serial does (for the fused ones: as SUNDIALS' fallback through
@@ -29,6 +31,9 @@ namespace perch::sim {
 
 /// Length of the vectors NewFixedVector() makes.
 inline constexpr int kFixedVectorLength = 7;
+/// Elements they store: one more, never read by a reduction, so that element-wise
+/// operations work on pairs (SSE2) without a scalar tail.
+inline constexpr int kFixedVectorStorage = 8;
 
 /// A new vector of kFixedVectorLength elements (zero), or nullptr if allocation fails.
 /// Destroy with N_VDestroy().

@@ -109,6 +109,22 @@ struct RunContext {
   Figures* figures = nullptr;
   PendingMaxima pending;
   char error[160] = {};
+  // cos and sin of the last pitch seen: the event functions at a step end see the state of
+  // the step's last stage (Dormand-Prince is FSAL), the right-hand side after a
+  // re-initialisation the root's state.
+  bool trig_valid = false;
+  double trig_theta = 0, trig_cos = 1, trig_sin = 0;
+
+  // model::ComputeKinematics() through the cache (bit-for-bit equality of theta).
+  void ComputeKinematics(const State& st, model::Kinematics* kin) {
+    if (!trig_valid || std::memcmp(&trig_theta, &st.theta, sizeof(double)) != 0) {
+      trig_theta = st.theta;
+      trig_cos = std::cos(st.theta);
+      trig_sin = std::sin(st.theta);
+      trig_valid = true;
+    }
+    model::ComputeKinematics(*model, st, trig_cos, trig_sin, kin);
+  }
 };
 
 namespace {
@@ -126,7 +142,7 @@ int RhsT(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
   double* zd = FixedData(zdotv);
   const State st = ToState(z);
   Kinematics kin;
-  model::ComputeKinematics(m, st, &kin);
+  run->ComputeKinematics(st, &kin);
   ForceBreakdown f;
   model::ComputeForcesT<kEffects>(m, run->gravity, run->modes, st, kin, &f);
   zd[0] = st.vx;
@@ -205,10 +221,17 @@ inline void LatchedEvents(const RunContext& run, const CompiledModel& m, const M
   g[0] = ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta, model::WallNormalForce(m, kin));
   ForceBreakdown f;
   model::ComputeForcesT<kEffects>(m, run.gravity, md, st, kin, &f);
-  const double fraction = model::PadLoadFraction(m, st, f.pad_load);
+  const model::LimitSurface& limit = m.limit();
+  const double surface_fraction = limit.LoadFraction(f.pad_load);
+  const double fraction = model::ScaleLoadFraction(m, st, surface_fraction);
   g[1] = 1.0 - fraction;
   sample->load_fraction = fraction;
-  sample->pad_force = std::hypot(f.pad_load.shear, std::max(f.pad_load.normal, 0.0));
+  // The pad force is only a candidate for its maximum: below the largest value kept so far
+  // (with a margin far above rounding) it cannot be the maximum, and hypot is not needed.
+  const double shear = f.pad_load.shear, pull = std::max(f.pad_load.normal, 0.0);
+  const double kept = run.figures->peak_rebound_force;
+  sample->pad_force =
+      shear * shear + pull * pull < (1.0 - 1e-9) * kept * kept ? 0.0 : std::hypot(shear, pull);
   g[2] =
       run.energy_stop ? model::LatchedEnergy(m, run.gravity, md, st, kin) - run.safe_energy : 1.0;
   // Rate of change of the load fraction (analytic, for an undamped spring dF/dt =
@@ -216,10 +239,11 @@ inline void LatchedEvents(const RunContext& run, const CompiledModel& m, const M
   // change there, so no re-initialisation. Below 5% of the limit (e.g. the spring in
   // compression, where the fraction is flat) peaks do not matter and the function would
   // sit on zero.
-  g[3] = fraction > 0.05
-             ? m.limit().FractionRate(f.pad_load, {m.rebound_stiffness * kin.v_mech.x(),
-                                                   m.rebound_stiffness * kin.v_mech.y()})
-             : 1.0;
+  g[3] = fraction > 0.05 ? limit.FractionRate(f.pad_load,
+                                              {m.rebound_stiffness * kin.v_mech.x(),
+                                               m.rebound_stiffness * kin.v_mech.y()},
+                                              surface_fraction)
+                         : 1.0;
 }
 
 // The enabled effects' event functions from g[0].
@@ -244,7 +268,7 @@ int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
   const double* z = FixedData(zv);
   const State st = ToState(z);
   Kinematics kin;
-  model::ComputeKinematics(m, st, &kin);
+  run->ComputeKinematics(st, &kin);
   const double y_mech = kin.p_mech.y();
 
   g[kTip] = md.phase == Phase::kApproach ? y_mech - m.stroke : 1.0;
@@ -291,7 +315,7 @@ int PhaseRoots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
   const double* z = FixedData(zv);
   const State st = ToState(z);
   Kinematics kin;
-  model::ComputeKinematics(m, st, &kin);
+  run->ComputeKinematics(st, &kin);
   PendingMaxima::Sample sample{t, 0, 0, 0};
   if constexpr (P == Phase::kApproach) {
     g[0] = kin.p_mech.y() - m.stroke;
@@ -673,7 +697,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     }
     const State st = ToState(zp);
     Kinematics kin;
-    model::ComputeKinematics(m, st, &kin);
+    run.ComputeKinematics(st, &kin);
     bool modes_changed = false;
 
     if (rootsfound[kLimit] != 0 && md.phase == Phase::kLatched) {
