@@ -14,6 +14,8 @@ perch_test(forces_test SOURCES worker/model/forces_test.cc LIBS perch_model)
 perch_test(paper_claims_test SOURCES worker/model/paper_claims_test.cc LIBS perch_cli_lib)
 perch_test(simulator_test SOURCES worker/sim/simulator_test.cc LIBS perch_cli_lib)
 perch_test(convergence_test SOURCES worker/sim/convergence_test.cc LIBS perch_cli_lib)
+perch_test(fixed_nvector_test SOURCES worker/sim/fixed_nvector_test.cc LIBS perch_sim)
+perch_test(fast_path_test SOURCES worker/sim/fast_path_test.cc LIBS perch_cli_lib)
 # Counts heap allocations by interposing malloc: its own executable.
 perch_test(no_allocation_test SOURCES worker/sim/no_allocation_test.cc LIBS perch_cli_lib)
 

@@ -112,11 +112,16 @@ struct RunContext {
   // cos and sin of the last pitch seen: the event functions at a step end see the state of
   // the step's last stage (Dormand-Prince is FSAL), the right-hand side after a
   // re-initialisation the root's state.
+  bool use_caches = true;  // false in Mode::kGeneric
   bool trig_valid = false;
   double trig_theta = 0, trig_cos = 1, trig_sin = 0;
 
   // model::ComputeKinematics() through the cache (bit-for-bit equality of theta).
   void ComputeKinematics(const State& st, model::Kinematics* kin) {
+    if (!use_caches) {
+      model::ComputeKinematics(*model, st, kin);
+      return;
+    }
     if (!trig_valid || std::memcmp(&trig_theta, &st.theta, sizeof(double)) != 0) {
       trig_theta = st.theta;
       trig_cos = std::cos(st.theta);
@@ -230,8 +235,9 @@ inline void LatchedEvents(const RunContext& run, const CompiledModel& m, const M
   // (with a margin far above rounding) it cannot be the maximum, and hypot is not needed.
   const double shear = f.pad_load.shear, pull = std::max(f.pad_load.normal, 0.0);
   const double kept = run.figures->peak_rebound_force;
-  sample->pad_force =
-      shear * shear + pull * pull < (1.0 - 1e-9) * kept * kept ? 0.0 : std::hypot(shear, pull);
+  sample->pad_force = run.use_caches && shear * shear + pull * pull < (1.0 - 1e-9) * kept * kept
+                          ? 0.0
+                          : std::hypot(shear, pull);
   g[2] =
       run.energy_stop ? model::LatchedEnergy(m, run.gravity, md, st, kin) - run.safe_energy : 1.0;
   // Rate of change of the load fraction (analytic, for an undamped spring dF/dt =
@@ -363,7 +369,8 @@ struct Backend {
   perch::v1::Solver::Method method = perch::v1::Solver::ADAMS;
   void* mem = nullptr;  // the integrator of the current phase
   void* erk_phase[3] = {nullptr, nullptr, nullptr};
-  ARKRhsFn rhs = Rhs;  // ERKStep: RhsT<false> for a model without effects
+  ARKRhsFn rhs = Rhs;      // ERKStep: RhsT<false> for a model without effects
+  bool per_phase = false;  // ERKStep in Mode::kFast: one integrator per phase
   int effect_events = 0;
   Phase phase = Phase::kApproach;
 
@@ -371,7 +378,7 @@ struct Backend {
   // Switches to the phase's integrator (ERKStep; CVODE keeps its one). Re-initialise next.
   void SelectPhase(Phase p) {
     phase = p;
-    if (erk()) mem = erk_phase[static_cast<int>(p)];
+    if (per_phase) mem = erk_phase[static_cast<int>(p)];
   }
   int Reinit(double t0, N_Vector z) const {
     return erk() ? ERKStepReInit(mem, rhs, t0, z) : CVodeReInit(mem, t0, z);
@@ -403,6 +410,7 @@ struct Backend {
   // Root directions in the order of enum Root (then the effects'), whatever the layout.
   int RootInfo(int* found) const {
     if (!erk()) return CVodeGetRootInfo(mem, found);
+    if (!per_phase) return ERKStepGetRootInfo(mem, found);
     int compact[kMaxPhaseRoots + model::EffectSet::kMax * model::Effect::kMaxEvents];
     const int flag = ERKStepGetRootInfo(mem, compact);
     if (flag < 0) return flag;
@@ -450,17 +458,20 @@ struct Simulator::Impl {
   RunContext run;
   int rootsfound[kMaxRoots] = {};
 
-  Impl();
+  bool generic = false;  // Mode::kGeneric
+  int roots_erk_generic = -1;
+
+  explicit Impl(Mode mode);
   ~Impl();
   Backend Prepare(const CompiledModel& m);
   Result Simulate(const CompiledModel& m, const Scenario& sc, TraceSink* sink, double dt);
 };
 
-Simulator::Impl::Impl() {
+Simulator::Impl::Impl(Mode mode) : generic(mode == Mode::kGeneric) {
   Check(SUNContext_Create(nullptr, &ctx), "SUNContext_Create");
   static_assert(kNumState == kFixedVectorLength, "the state vector has a fixed length");
-  z = NewFixedVector(ctx);
-  atol = NewFixedVector(ctx);
+  z = generic ? N_VNew_Serial(kNumState, ctx) : NewFixedVector(ctx);
+  atol = generic ? N_VNew_Serial(kNumState, ctx) : NewFixedVector(ctx);
   if (z == nullptr || atol == nullptr) throw std::runtime_error("NewFixedVector failed");
   N_VConst(0.0, z);
   N_VConst(1e-8, atol);
@@ -520,8 +531,10 @@ Backend Simulator::Impl::Prepare(const CompiledModel& m) {
               "ERKStepSetInterpolantDegree");
       }
       for (int p = 0; p < 3; ++p) be.erk_phase[p] = erk[p];
-      be.rhs = m.effects.count == 0 ? RhsT<false> : RhsT<true>;
+      be.per_phase = !generic;
+      be.rhs = !generic && m.effects.count == 0 ? RhsT<false> : RhsT<true>;
       be.effect_events = m.effects.num_events;
+      be.mem = erk[0];
       break;
     default:
       if (!cvode_adams) {
@@ -536,7 +549,19 @@ Backend Simulator::Impl::Prepare(const CompiledModel& m) {
       roots_initialised = &roots_adams;
   }
   be.SelectPhase(Phase::kApproach);
-  if (be.erk()) {
+  if (be.erk() && generic) {
+    // One integrator (erk[0]) with every event function.
+    void* mem = erk[0];
+    Check(ERKStepSetUserData(mem, &run), "ERKStepSetUserData");
+    Check(ERKStepSVtolerances(mem, solver.rtol(), atol), "ERKStepSVtolerances");
+    Check(ERKStepSetMaxNumSteps(mem, solver.max_steps()), "ERKStepSetMaxNumSteps");
+    Check(ERKStepSetErrHandlerFn(mem, SilentErrorHandler, &run), "ERKStepSetErrHandlerFn");
+    if (roots_erk_generic != nroots) {
+      Check(ERKStepRootInit(mem, nroots, Roots), "ERKStepRootInit");
+      Check(ERKStepSetNoInactiveRootWarn(mem), "ERKStepSetNoInactiveRootWarn");
+      roots_erk_generic = nroots;
+    }
+  } else if (be.erk()) {
     // Every phase's integrator gets this trajectory's settings; the later ones are
     // re-initialised when their phase begins.
     for (int p = 0; p < 3; ++p) {
@@ -583,6 +608,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
   Result result;
   Figures& fig = result.figures;
   run = RunContext{};
+  run.use_caches = !generic;
   run.model = &m;
   run.figures = &fig;
   run.gravity = model::EffectiveGravity(m, sc.surface_angle_deg * kDegToRad);
@@ -745,7 +771,8 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     // dynamics changes here, so no re-initialisation.
     if (!done && run.energy_stop_allowed && !run.energy_stop && run.rebound_peak_seen &&
         run.load_peak_seen) {
-      run.safe_energy = safe_energy.Get(m, run.gravity);
+      run.safe_energy =
+          generic ? model::SafeEnergyBound(m, run.gravity) : safe_energy.Get(m, run.gravity);
       if (model::LatchedEnergy(m, run.gravity, md, st, kin) < run.safe_energy) {
         std::snprintf(result.message, sizeof(result.message),
                       "perched: past the first rebound peak the remaining energy cannot load "
@@ -853,7 +880,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
   return result;
 }
 
-Simulator::Simulator() : impl_(std::make_unique<Impl>()) {}
+Simulator::Simulator(Mode mode) : impl_(std::make_unique<Impl>(mode)) {}
 Simulator::~Simulator() = default;
 
 Result Simulator::Run(const CompiledModel& model, const Scenario& scenario) {

@@ -65,7 +65,17 @@ class TraceSink {
 
 class Simulator {
  public:
-  Simulator();
+  /// How SUNDIALS is driven. kFast (the default): a fixed-length N_Vector with fused
+  /// operations, one ERKStep integrator per phase with only that phase's event functions,
+  /// a right-hand side without effect hooks for models without effects, and cached
+  /// quantities (pitch sine and cosine, the energy bound). kGeneric: SUNDIALS' serial
+  /// N_Vector, one integrator with every event function, no caches: the straightforward
+  /// use of SUNDIALS, kept as the reference the fast path must match bit for bit
+  /// (tests/worker/sim/fast_path_test.cc) and for benchmarks. CVODE methods differ only in
+  /// the vector and the caches.
+  enum class Mode { kFast, kGeneric };
+
+  explicit Simulator(Mode mode = Mode::kFast);
   ~Simulator();
   Simulator(const Simulator&) = delete;
   Simulator& operator=(const Simulator&) = delete;
