@@ -6,8 +6,9 @@
 // regime). BM_Grid40x25: the 40 x 25 vertical grid (v_n 0.2..3.5, v_t 0..1.2 m/s) per
 // integration method, reporting trajectories per second on one core, right-hand-side
 // evaluations and steps per trajectory, and the median and mean time per trajectory
-// (timed individually inside the run). Debian's libbenchmark is a debug build: compare
-// ratios measured in one run, as the README's performance section does.
+// (timed individually inside the run). BM_Grid40x25FastVsGeneric: the same grid with the
+// fast path and with the generic use of SUNDIALS, interleaved. Debian's libbenchmark is a
+// debug build: compare ratios measured in one run, as the README's performance section does.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -92,6 +93,48 @@ void BM_Grid40x25(benchmark::State& state) {
   state.counters["steps_per_traj"] = static_cast<double>(steps) / runs;
 }
 BENCHMARK(BM_Grid40x25)->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// The default method on the grid with the fast path (Simulator::Mode::kFast) and with the
+// straightforward use of SUNDIALS (Mode::kGeneric: serial N_Vector, one integrator with
+// every event function, no caches), interleaved trajectory by trajectory so both see the
+// same machine load; results are bit-identical (tests/worker/sim/fast_path_test.cc).
+void BM_Grid40x25FastVsGeneric(benchmark::State& state) {
+  const perch::model::CompiledModel m = ModelWith({});
+  perch::sim::Simulator fast(perch::sim::Simulator::Mode::kFast);
+  perch::sim::Simulator generic(perch::sim::Simulator::Mode::kGeneric);
+  std::vector<double> us[2];
+  for (auto _ : state) {
+    for (int j = 0; j < 25; ++j) {
+      for (int i = 0; i < 40; ++i) {
+        const Scenario sc{90, 0.2 + 3.3 * i / 39.0, 1.2 * j / 24.0, 0, 0};
+        for (int k = 0; k < 2; ++k) {
+          const auto t0 = std::chrono::steady_clock::now();
+          const auto r = (k == 0 ? fast : generic).Run(m, sc);
+          us[k].push_back(
+              std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
+                  .count());
+          benchmark::DoNotOptimize(r.outcome);
+        }
+      }
+    }
+  }
+  double median[2], mean[2];
+  for (int k = 0; k < 2; ++k) {
+    mean[k] = 0;
+    for (double u : us[k]) mean[k] += u;
+    mean[k] /= us[k].size();
+    std::sort(us[k].begin(), us[k].end());
+    median[k] = us[k][us[k].size() / 2];
+  }
+  state.SetLabel("erk_dp fast vs generic");
+  state.counters["fast_median_us"] = median[0];
+  state.counters["fast_mean_us"] = mean[0];
+  state.counters["generic_median_us"] = median[1];
+  state.counters["generic_mean_us"] = mean[1];
+  state.counters["median_ratio"] = median[0] / median[1];
+  state.counters["mean_ratio"] = mean[0] / mean[1];
+}
+BENCHMARK(BM_Grid40x25FastVsGeneric)->Unit(benchmark::kMillisecond)->MinTime(4.0);
 
 }  // namespace
 

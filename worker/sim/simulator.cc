@@ -116,19 +116,27 @@ struct RunContext {
   bool trig_valid = false;
   double trig_theta = 0, trig_cos = 1, trig_sin = 0;
 
-  // model::ComputeKinematics() through the cache (bit-for-bit equality of theta).
+  // cos and sin of theta through the cache (bit-for-bit equality of theta).
+  void SinCos(double theta, double* c, double* s) {
+    if (!trig_valid || std::memcmp(&trig_theta, &theta, sizeof(double)) != 0) {
+      trig_theta = theta;
+      // One sincos call, as GCC makes of model::ComputeKinematics()'s cos and sin (glibc
+      // computes the same bits either way; separate calls cost a third more).
+      ::sincos(theta, &trig_sin, &trig_cos);
+      trig_valid = true;
+    }
+    *c = trig_cos;
+    *s = trig_sin;
+  }
+  // model::ComputeKinematics() through the cache.
   void ComputeKinematics(const State& st, model::Kinematics* kin) {
     if (!use_caches) {
       model::ComputeKinematics(*model, st, kin);
       return;
     }
-    if (!trig_valid || std::memcmp(&trig_theta, &st.theta, sizeof(double)) != 0) {
-      trig_theta = st.theta;
-      trig_cos = std::cos(st.theta);
-      trig_sin = std::sin(st.theta);
-      trig_valid = true;
-    }
-    model::ComputeKinematics(*model, st, trig_cos, trig_sin, kin);
+    double c, s;
+    SinCos(st.theta, &c, &s);
+    model::ComputeKinematics(*model, st, c, s, kin);
   }
 };
 
@@ -137,10 +145,83 @@ namespace {
 // ---------------------------------------------------------------------------------------
 // SUNDIALS callbacks.
 
+// The right-hand side of a model without effects in plain scalars: the operations of
+// model::ComputeKinematics() and model::ComputeForcesT<false>() that the derivative needs,
+// in the same order (zero forces of inactive contacts included, as +0.0 terms, so even the
+// sign of a zero is the same). Eigen's own 2-vector SIMD code built the vectors from
+// scalars through the stack and reloaded them as one 16-byte value, which stalls
+// store-to-load forwarding; this form was a third of the time of a trajectory less.
+// fast_path_test checks it against the Eigen form (Mode::kGeneric uses RhsT<true>).
+inline void DerivativeWithoutEffects(const CompiledModel& m, const Vec2& gravity, const Modes& md,
+                                     const double* z, double c, double s, double* zd) {
+  const double x = z[0], y = z[1], vx = z[3], vy = z[4], omega = z[5];
+  // Kinematics.
+  const double rmx = m.mechanism_depth * s, rmy = -m.mechanism_depth * c;
+  const double pmx = x + rmx, pmy = y + rmy;
+  const double vmx = vx - omega * rmy, vmy = vy + omega * rmx;
+  double rfx[2], rfy[2], vfx[2], fd[2], fdr[2];
+  for (int i = 0; i < 2; ++i) {
+    const double bx = i == 0 ? m.arm_length : -m.arm_length;
+    const double by = -m.foam_mount_depth;
+    rfx[i] = c * bx - s * by;
+    rfy[i] = s * bx + c * by;
+    const double pfy = y + rfy[i];
+    vfx[i] = vx - omega * rfy[i];
+    const double vfy = vy + omega * rfx[i];
+    fd[i] = m.foam_length - pfy;
+    fdr[i] = -vfy;
+  }
+  // Forces.
+  const double gx = m.mass * gravity.x(), gy = m.mass * gravity.y();
+  const double cx = 0.0;
+  const double cy = md.phase == Phase::kEngaging ? m.collapse_stiffness * (m.stroke - pmy) : 0.0;
+  double ffx[2] = {0.0, 0.0}, ffy[2] = {0.0, 0.0};
+  for (int i = 0; i < 2; ++i) {
+    if (m.foam_enabled && md.foam_in[i]) {
+      ffx[i] = -m.foam_tangential_damping * vfx[i];
+      ffy[i] = m.foam_stiffness * fd[i] +
+               m.foam_normal_damping * (1.0 + m.foam_damping_gain * std::max(fd[i], 0.0)) * fdr[i];
+    }
+  }
+  double wx = 0.0, wy = 0.0;
+  if (md.wall_in) {
+    wx = -m.wall_tangential_damping * vmx;
+    wy = m.wall_stiffness * (-pmy) + m.wall_normal_damping * (-vmy);
+  }
+  double rbx = 0.0, rby = 0.0;
+  if (md.phase == Phase::kLatched) {
+    const double k = -m.rebound_stiffness;
+    rbx = k * (pmx - md.anchor_x) - m.rebound_damping * vmx;
+    rby = k * pmy - m.rebound_damping * vmy;
+  }
+  const double ex = 0.0, ey = 0.0, etorque = 0.0;
+  const double tx = gx + cx + ffx[0] + ffx[1] + wx + rbx + ex;
+  const double ty = gy + cy + ffy[0] + ffy[1] + wy + rby + ey;
+  const double mx = cx + wx + rbx, my = cy + wy + rby;
+  const double torque = (rmx * my - rmy * mx) + (rfx[0] * ffy[0] - rfy[0] * ffx[0]) +
+                        (rfx[1] * ffy[1] - rfy[1] * ffx[1]) + etorque;
+  zd[0] = vx;
+  zd[1] = vy;
+  zd[2] = omega;
+  zd[3] = tx / m.mass;
+  zd[4] = ty / m.mass;
+  zd[5] = torque / m.inertia;
+  zd[6] = -cy * vmy;
+}
+
 // The right-hand side. kEffects false: a model without effects (no effect hooks called, so
 // the force terms stay in registers); the same bits as with kEffects true for such a model.
 template <bool kEffects>
 int RhsT(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
+  if constexpr (!kEffects) {
+    auto* run = static_cast<RunContext*>(user);
+    const State st = ToState(FixedData(zv));
+    double c, s;
+    run->SinCos(st.theta, &c, &s);
+    DerivativeWithoutEffects(*run->model, run->gravity, run->modes, FixedData(zv), c, s,
+                             FixedData(zdotv));
+    return 0;
+  }
   auto* run = static_cast<RunContext*>(user);
   const CompiledModel& m = *run->model;
   const double* z = FixedData(zv);

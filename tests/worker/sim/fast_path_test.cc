@@ -24,7 +24,7 @@ struct Case {
   std::vector<std::string> sets;
   double surface = 90;
   double pitch = 0;
-  std::string gripper;
+  std::string gripper = std::string();
   int stride = 1;
 };
 
