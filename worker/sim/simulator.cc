@@ -95,6 +95,40 @@ struct PendingMaxima {
   }
 };
 
+namespace {
+// model::ComputeKinematics() written component by component: the same operations in the
+// same order, without Eigen's 2-vector SIMD code (which builds vectors from scalars
+// through the stack and reloads them as one 16-byte value, stalling store-to-load
+// forwarding; see DerivativeWithoutEffects()).
+inline void ScalarKinematics(const CompiledModel& m, const State& st, double c, double s,
+                             model::Kinematics* k) {
+  k->c = c;
+  k->s = s;
+  const double rmx = m.mechanism_depth * s, rmy = -m.mechanism_depth * c;
+  k->r_mech.x() = rmx;
+  k->r_mech.y() = rmy;
+  k->p_mech.x() = st.x + rmx;
+  k->p_mech.y() = st.y + rmy;
+  k->v_mech.x() = st.vx - st.omega * rmy;
+  k->v_mech.y() = st.vy + st.omega * rmx;
+  k->wall_delta = -k->p_mech.y();
+  k->wall_delta_rate = -k->v_mech.y();
+  for (int i = 0; i < 2; ++i) {
+    const double bx = i == 0 ? m.arm_length : -m.arm_length;
+    const double by = -m.foam_mount_depth;
+    const double rfx = c * bx - s * by, rfy = s * bx + c * by;
+    k->r_foam[i].x() = rfx;
+    k->r_foam[i].y() = rfy;
+    k->p_foam[i].x() = st.x + rfx;
+    k->p_foam[i].y() = st.y + rfy;
+    k->v_foam[i].x() = st.vx - st.omega * rfy;
+    k->v_foam[i].y() = st.vy + st.omega * rfx;
+    k->foam_delta[i] = m.foam_length - k->p_foam[i].y();
+    k->foam_delta_rate[i] = -k->v_foam[i].y();
+  }
+}
+}  // namespace
+
 // Everything one trajectory needs inside the SUNDIALS callbacks.
 struct RunContext {
   const CompiledModel* model = nullptr;
@@ -136,7 +170,7 @@ struct RunContext {
     }
     double c, s;
     SinCos(st.theta, &c, &s);
-    model::ComputeKinematics(*model, st, c, s, kin);
+    ScalarKinematics(*model, st, c, s, kin);
   }
 };
 
@@ -306,7 +340,15 @@ inline void LatchedEvents(const RunContext& run, const CompiledModel& m, const M
                           PendingMaxima::Sample* sample) {
   g[0] = ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta, model::WallNormalForce(m, kin));
   ForceBreakdown f;
-  model::ComputeForcesT<kEffects>(m, run.gravity, md, st, kin, &f);
+  if constexpr (kEffects) {
+    model::ComputeForcesT<true>(m, run.gravity, md, st, kin, &f);
+  } else {
+    // Only the pad load is needed: the rebound spring's force as ComputeForcesT computes
+    // it, component by component (no effect changes it here).
+    const double k = -m.rebound_stiffness;
+    f.pad_load.shear = -(k * (kin.p_mech.x() - md.anchor_x) - m.rebound_damping * kin.v_mech.x());
+    f.pad_load.normal = -(k * kin.p_mech.y() - m.rebound_damping * kin.v_mech.y());
+  }
   const model::LimitSurface& limit = m.limit();
   const double surface_fraction = limit.LoadFraction(f.pad_load);
   const double fraction = model::ScaleLoadFraction(m, st, surface_fraction);
