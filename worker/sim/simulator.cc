@@ -234,13 +234,15 @@ inline void DerivativeWithoutEffects(const CompiledModel& m, const Vec2& gravity
   const double mx = cx + wx + rbx, my = cy + wy + rby;
   const double torque = (rmx * my - rmy * mx) + (rfx[0] * ffy[0] - rfy[0] * ffx[0]) +
                         (rfx[1] * ffy[1] - rfy[1] * ffx[1]) + etorque;
-  zd[0] = vx;
-  zd[1] = vy;
-  zd[2] = omega;
-  zd[3] = tx / m.mass;
-  zd[4] = ty / m.mass;
-  zd[5] = torque / m.inertia;
-  zd[6] = -cy * vmy;
+  // zd is a fixed vector (Mode::kFast only). Stored as pairs (the padding element stays
+  // 0): the next stage's linear combination
+  // reads this vector in 16-byte pairs at once, and a pair load from two 8-byte stores
+  // cannot be forwarded from the store buffer.
+  const double out[kFixedVectorStorage] = {vx,         vy,
+                                           omega,      tx / m.mass,
+                                           ty / m.mass, torque / m.inertia,
+                                           -cy * vmy,  0.0};
+  std::memcpy(zd, out, sizeof out);
 }
 
 // The right-hand side. kEffects false: a model without effects (no effect hooks called, so
@@ -339,24 +341,26 @@ inline void LatchedEvents(const RunContext& run, const CompiledModel& m, const M
                           const State& st, const Kinematics& kin, double* g,
                           PendingMaxima::Sample* sample) {
   g[0] = ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta, model::WallNormalForce(m, kin));
-  ForceBreakdown f;
+  model::PadLoad load;
   if constexpr (kEffects) {
+    ForceBreakdown f;
     model::ComputeForcesT<true>(m, run.gravity, md, st, kin, &f);
+    load = f.pad_load;
   } else {
     // Only the pad load is needed: the rebound spring's force as ComputeForcesT computes
     // it, component by component (no effect changes it here).
     const double k = -m.rebound_stiffness;
-    f.pad_load.shear = -(k * (kin.p_mech.x() - md.anchor_x) - m.rebound_damping * kin.v_mech.x());
-    f.pad_load.normal = -(k * kin.p_mech.y() - m.rebound_damping * kin.v_mech.y());
+    load.shear = -(k * (kin.p_mech.x() - md.anchor_x) - m.rebound_damping * kin.v_mech.x());
+    load.normal = -(k * kin.p_mech.y() - m.rebound_damping * kin.v_mech.y());
   }
   const model::LimitSurface& limit = m.limit();
-  const double surface_fraction = limit.LoadFraction(f.pad_load);
+  const double surface_fraction = limit.LoadFraction(load);
   const double fraction = model::ScaleLoadFraction(m, st, surface_fraction);
   g[1] = 1.0 - fraction;
   sample->load_fraction = fraction;
   // The pad force is only a candidate for its maximum: below the largest value kept so far
   // (with a margin far above rounding) it cannot be the maximum, and hypot is not needed.
-  const double shear = f.pad_load.shear, pull = std::max(f.pad_load.normal, 0.0);
+  const double shear = load.shear, pull = std::max(load.normal, 0.0);
   const double kept = run.figures->peak_rebound_force;
   sample->pad_force = run.use_caches && shear * shear + pull * pull < (1.0 - 1e-9) * kept * kept
                           ? 0.0
@@ -368,7 +372,7 @@ inline void LatchedEvents(const RunContext& run, const CompiledModel& m, const M
   // change there, so no re-initialisation. Below 5% of the limit (e.g. the spring in
   // compression, where the fraction is flat) peaks do not matter and the function would
   // sit on zero.
-  g[3] = fraction > 0.05 ? limit.FractionRate(f.pad_load,
+  g[3] = fraction > 0.05 ? limit.FractionRate(load,
                                               {m.rebound_stiffness * kin.v_mech.x(),
                                                m.rebound_stiffness * kin.v_mech.y()},
                                               surface_fraction)
