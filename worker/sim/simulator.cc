@@ -238,10 +238,10 @@ inline void DerivativeWithoutEffects(const CompiledModel& m, const Vec2& gravity
   // 0): the next stage's linear combination
   // reads this vector in 16-byte pairs at once, and a pair load from two 8-byte stores
   // cannot be forwarded from the store buffer.
-  const double out[kFixedVectorStorage] = {vx,         vy,
-                                           omega,      tx / m.mass,
-                                           ty / m.mass, torque / m.inertia,
-                                           -cy * vmy,  0.0};
+  typedef double Pair __attribute__((vector_size(16)));  // built in registers
+  const Pair out[kFixedVectorStorage / 2] = {Pair{vx, vy}, Pair{omega, tx / m.mass},
+                                             Pair{ty / m.mass, torque / m.inertia},
+                                             Pair{-cy * vmy, 0.0}};
   std::memcpy(zd, out, sizeof out);
 }
 
@@ -372,11 +372,12 @@ inline void LatchedEvents(const RunContext& run, const CompiledModel& m, const M
   // change there, so no re-initialisation. Below 5% of the limit (e.g. the spring in
   // compression, where the fraction is flat) peaks do not matter and the function would
   // sit on zero.
-  g[3] = fraction > 0.05 ? limit.FractionRate(load,
-                                              {m.rebound_stiffness * kin.v_mech.x(),
-                                               m.rebound_stiffness * kin.v_mech.y()},
-                                              surface_fraction)
-                         : 1.0;
+  g[3] =
+      fraction > 0.05
+          ? limit.FractionRate(
+                load, {m.rebound_stiffness * kin.v_mech.x(), m.rebound_stiffness * kin.v_mech.y()},
+                surface_fraction)
+          : 1.0;
 }
 
 // The enabled effects' event functions from g[0].
