@@ -168,20 +168,21 @@ sunrealtype Min(N_Vector x) {
 // computes: z = c0 X0, then z <- c_i X_i + z in order of i (an axpy, since b = 1, z = y).
 
 int LinearCombination(int nvec, sunrealtype* c, N_Vector* X, N_Vector z) {
-  bool aliased = false;  // z is one of X[1..]: later terms read the partial sum
-  for (int j = 1; j < nvec; ++j) aliased = aliased || X[j] == z;
-  if (aliased) {
-    Scale(c[0], X[0], z);
-    for (int j = 1; j < nvec; ++j) LinearSum(c[j], X[j], 1.0, z, z);
-    return 0;
-  }
   static_assert(kP == 8);
-  const double* x0 = D(X[0]);
+  const double* x0 = D(X[0]);  // X[0] == z reads z before it is written, as N_VScale does
   const Pair c0 = Splat(c[0]);
   Pair a0 = c0 * Load(x0), a1 = c0 * Load(x0 + 2), a2 = c0 * Load(x0 + 4), a3 = c0 * Load(x0 + 6);
   for (int j = 1; j < nvec; ++j) {
-    const double* xj = D(X[j]);
     const Pair cj = Splat(c[j]);
+    if (X[j] == z) {
+      // The fallback's z <- c_j z + z reads the partial sum, which is a0..a3.
+      a0 += cj * a0;
+      a1 += cj * a1;
+      a2 += cj * a2;
+      a3 += cj * a3;
+      continue;
+    }
+    const double* xj = D(X[j]);
     a0 += cj * Load(xj);
     a1 += cj * Load(xj + 2);
     a2 += cj * Load(xj + 4);
