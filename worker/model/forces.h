@@ -40,10 +40,6 @@ double MaxLoadFractionGain(const CompiledModel& m);
 namespace internal {
 // z component of r x F in the plane.
 inline double Cross(const Vec2& r, const Vec2& f) { return r.x() * f.y() - r.y() * f.x(); }
-// Velocity of a point at lever arm r from the centre of mass: v + omega x r.
-inline Vec2 PointVelocity(const State& s, const Vec2& r) {
-  return {s.vx - s.omega * r.y(), s.vy + s.omega * r.x()};
-}
 }  // namespace internal
 
 /// Contact-point geometry and velocities for `state`. Inline: the simulator's right-hand
@@ -51,22 +47,33 @@ inline Vec2 PointVelocity(const State& s, const Vec2& r) {
 /// sin(theta).
 inline void ComputeKinematics(const CompiledModel& m, const State& st, double c, double s,
                               Kinematics* k) {
+  // Written component by component: Eigen's 2-vector SIMD code builds vectors from scalars
+  // through the stack and reloads them as one 16-byte value, which stalls store-to-load
+  // forwarding (worker/sim/INTEGRATION.md, "Profile"). Same operations, same bits.
   k->c = c;
   k->s = s;
-  const Vec2 p(st.x, st.y);
   // M = R(theta) (0, -h_m): the bottom of the collapsed mechanism.
-  k->r_mech = Vec2(m.mechanism_depth * k->s, -m.mechanism_depth * k->c);
-  k->p_mech = p + k->r_mech;
-  k->v_mech = internal::PointVelocity(st, k->r_mech);
+  const double rmx = m.mechanism_depth * s, rmy = -m.mechanism_depth * c;
+  k->r_mech.x() = rmx;
+  k->r_mech.y() = rmy;
+  k->p_mech.x() = st.x + rmx;
+  k->p_mech.y() = st.y + rmy;
+  // Velocity of a point at lever arm r from the centre of mass: v + omega x r.
+  k->v_mech.x() = st.vx - st.omega * rmy;
+  k->v_mech.y() = st.vy + st.omega * rmx;
   k->wall_delta = -k->p_mech.y();
   k->wall_delta_rate = -k->v_mech.y();
   // Foam mounts at R(theta) (+-L, -h); each foam column reaches L_nf towards the surface.
   for (int i = 0; i < 2; ++i) {
     const double bx = i == 0 ? m.arm_length : -m.arm_length;
     const double by = -m.foam_mount_depth;
-    k->r_foam[i] = Vec2(k->c * bx - k->s * by, k->s * bx + k->c * by);
-    k->p_foam[i] = p + k->r_foam[i];
-    k->v_foam[i] = internal::PointVelocity(st, k->r_foam[i]);
+    const double rfx = c * bx - s * by, rfy = s * bx + c * by;
+    k->r_foam[i].x() = rfx;
+    k->r_foam[i].y() = rfy;
+    k->p_foam[i].x() = st.x + rfx;
+    k->p_foam[i].y() = st.y + rfy;
+    k->v_foam[i].x() = st.vx - st.omega * rfy;
+    k->v_foam[i].y() = st.vy + st.omega * rfx;
     k->foam_delta[i] = m.foam_length - k->p_foam[i].y();
     k->foam_delta_rate[i] = -k->v_foam[i].y();
   }

@@ -95,40 +95,6 @@ struct PendingMaxima {
   }
 };
 
-namespace {
-// model::ComputeKinematics() written component by component: the same operations in the
-// same order, without Eigen's 2-vector SIMD code (which builds vectors from scalars
-// through the stack and reloads them as one 16-byte value, stalling store-to-load
-// forwarding; see DerivativeWithoutEffects()).
-inline void ScalarKinematics(const CompiledModel& m, const State& st, double c, double s,
-                             model::Kinematics* k) {
-  k->c = c;
-  k->s = s;
-  const double rmx = m.mechanism_depth * s, rmy = -m.mechanism_depth * c;
-  k->r_mech.x() = rmx;
-  k->r_mech.y() = rmy;
-  k->p_mech.x() = st.x + rmx;
-  k->p_mech.y() = st.y + rmy;
-  k->v_mech.x() = st.vx - st.omega * rmy;
-  k->v_mech.y() = st.vy + st.omega * rmx;
-  k->wall_delta = -k->p_mech.y();
-  k->wall_delta_rate = -k->v_mech.y();
-  for (int i = 0; i < 2; ++i) {
-    const double bx = i == 0 ? m.arm_length : -m.arm_length;
-    const double by = -m.foam_mount_depth;
-    const double rfx = c * bx - s * by, rfy = s * bx + c * by;
-    k->r_foam[i].x() = rfx;
-    k->r_foam[i].y() = rfy;
-    k->p_foam[i].x() = st.x + rfx;
-    k->p_foam[i].y() = st.y + rfy;
-    k->v_foam[i].x() = st.vx - st.omega * rfy;
-    k->v_foam[i].y() = st.vy + st.omega * rfx;
-    k->foam_delta[i] = m.foam_length - k->p_foam[i].y();
-    k->foam_delta_rate[i] = -k->v_foam[i].y();
-  }
-}
-}  // namespace
-
 // Everything one trajectory needs inside the SUNDIALS callbacks.
 struct RunContext {
   const CompiledModel* model = nullptr;
@@ -170,7 +136,7 @@ struct RunContext {
     }
     double c, s;
     SinCos(st.theta, &c, &s);
-    ScalarKinematics(*model, st, c, s, kin);
+    model::ComputeKinematics(*model, st, c, s, kin);
   }
 };
 
@@ -184,7 +150,7 @@ namespace {
 // in the same order (zero forces of inactive contacts included, as +0.0 terms, so even the
 // sign of a zero is the same). Eigen's own 2-vector SIMD code built the vectors from
 // scalars through the stack and reloaded them as one 16-byte value, which stalls
-// store-to-load forwarding; this form was a third of the time of a trajectory less.
+// store-to-load forwarding (as model::ComputeKinematics() now avoids too).
 // fast_path_test checks it against the Eigen form (Mode::kGeneric uses RhsT<true>).
 inline void DerivativeWithoutEffects(const CompiledModel& m, const Vec2& gravity, const Modes& md,
                                      const double* z, double c, double s, double* zd) {
