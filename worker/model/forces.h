@@ -42,9 +42,9 @@ namespace internal {
 inline double Cross(const Vec2& r, const Vec2& f) { return r.x() * f.y() - r.y() * f.x(); }
 }  // namespace internal
 
-/// Contact-point geometry and velocities for `state`. Inline: the simulator's right-hand
-/// side and event functions call it for every evaluation. This form takes c = cos(theta) and s =
-/// sin(theta).
+/// Contact-point geometry and velocities for `state`, given c = cos(theta) and
+/// s = sin(theta). Inline: the simulator's right-hand side and event functions call it for
+/// every evaluation.
 inline void ComputeKinematics(const CompiledModel& m, const State& st, double c, double s,
                               Kinematics* k) {
   // Written component by component: Eigen's 2-vector SIMD code builds vectors from scalars
