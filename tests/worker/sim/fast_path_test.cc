@@ -26,6 +26,7 @@ struct Case {
   double pitch = 0;
   std::string gripper = std::string();
   int stride = 1;
+  bool draw = false;  // a random effect: a different uniform per trajectory
 };
 
 std::string Describe(const Result& r) {
@@ -79,6 +80,7 @@ TEST(FastPathTest, BitIdenticalToGenericSundialsOnEveryConfiguration) {
       {"peel_moment", {"effects.peel_moment.enabled=true"}, 90, 10},
       {"rotor_thrust", {"effects.rotor_thrust.enabled=true"}},
       {"two_effects", {"effects.pad_slip.enabled=true", "effects.limit_scale.enabled=true"}},
+      {"spine_engagement", {"effects.spine_engagement.enabled=true"}, 90, 0, "microspine", 1, true},
       {"rtol1e-7", {"solver.rtol=1e-7"}},
       {"adams", {"solver.method=adams"}, 90, 0, "", 5},
       {"bdf", {"solver.method=bdf"}, 90, 0, "", 11},
@@ -99,7 +101,8 @@ TEST(FastPathTest, BitIdenticalToGenericSundialsOnEveryConfiguration) {
     for (int j = 0; j < 13; ++j) {
       for (int i = 0; i < 20; ++i, ++k) {
         if (k % c.stride != 0) continue;
-        const Scenario sc{c.surface, 0.2 + 3.3 * i / 19.0, 1.2 * j / 12.0, c.pitch, 0};
+        Scenario sc{c.surface, 0.2 + 3.3 * i / 19.0, 1.2 * j / 12.0, c.pitch, 0};
+        if (c.draw) sc.effect_uniform = (0.5 + (k * 37) % 100) / 100.0;
         // Interleaved, so each simulator carries state from different trajectories.
         const Result a = fast.Run(m, sc);
         const Result b = generic.Run(m, sc);
