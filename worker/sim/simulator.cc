@@ -18,6 +18,7 @@
 
 #include "build_info.h"
 #include "worker/model/forces.h"
+#include "worker/sim/fixed_nvector.h"
 
 namespace perch::sim {
 namespace {
@@ -108,6 +109,35 @@ struct RunContext {
   Figures* figures = nullptr;
   PendingMaxima pending;
   char error[160] = {};
+  // cos and sin of the last pitch seen: the event functions at a step end see the state of
+  // the step's last stage (Dormand-Prince is FSAL), the right-hand side after a
+  // re-initialisation the root's state.
+  bool use_caches = true;  // false in Mode::kGeneric
+  bool trig_valid = false;
+  double trig_theta = 0, trig_cos = 1, trig_sin = 0;
+
+  // cos and sin of theta through the cache (bit-for-bit equality of theta).
+  void SinCos(double theta, double* c, double* s) {
+    if (!trig_valid || std::memcmp(&trig_theta, &theta, sizeof(double)) != 0) {
+      trig_theta = theta;
+      // One sincos call, as GCC makes of model::ComputeKinematics()'s cos and sin (glibc
+      // computes the same bits either way; separate calls cost a third more).
+      ::sincos(theta, &trig_sin, &trig_cos);
+      trig_valid = true;
+    }
+    *c = trig_cos;
+    *s = trig_sin;
+  }
+  // model::ComputeKinematics() through the cache.
+  void ComputeKinematics(const State& st, model::Kinematics* kin) {
+    if (!use_caches) {
+      model::ComputeKinematics(*model, st, kin);
+      return;
+    }
+    double c, s;
+    SinCos(st.theta, &c, &s);
+    model::ComputeKinematics(*model, st, c, s, kin);
+  }
 };
 
 namespace {
@@ -115,16 +145,94 @@ namespace {
 // ---------------------------------------------------------------------------------------
 // SUNDIALS callbacks.
 
-int Rhs(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
+// The right-hand side of a model without effects in plain scalars: the operations of
+// model::ComputeKinematics() and model::ComputeForcesT<false>() that the derivative needs,
+// in the same order (zero forces of inactive contacts included, as +0.0 terms, so even the
+// sign of a zero is the same). Eigen's own 2-vector SIMD code built the vectors from
+// scalars through the stack and reloaded them as one 16-byte value, which stalls
+// store-to-load forwarding (as model::ComputeKinematics() now avoids too).
+// fast_path_test checks it against the Eigen form (Mode::kGeneric uses RhsT<true>).
+inline void DerivativeWithoutEffects(const CompiledModel& m, const Vec2& gravity, const Modes& md,
+                                     const double* z, double c, double s, double* zd) {
+  const double x = z[0], y = z[1], vx = z[3], vy = z[4], omega = z[5];
+  // Kinematics.
+  const double rmx = m.mechanism_depth * s, rmy = -m.mechanism_depth * c;
+  const double pmx = x + rmx, pmy = y + rmy;
+  const double vmx = vx - omega * rmy, vmy = vy + omega * rmx;
+  double rfx[2], rfy[2], vfx[2], fd[2], fdr[2];
+  for (int i = 0; i < 2; ++i) {
+    const double bx = i == 0 ? m.arm_length : -m.arm_length;
+    const double by = -m.foam_mount_depth;
+    rfx[i] = c * bx - s * by;
+    rfy[i] = s * bx + c * by;
+    const double pfy = y + rfy[i];
+    vfx[i] = vx - omega * rfy[i];
+    const double vfy = vy + omega * rfx[i];
+    fd[i] = m.foam_length - pfy;
+    fdr[i] = -vfy;
+  }
+  // Forces.
+  const double gx = m.mass * gravity.x(), gy = m.mass * gravity.y();
+  const double cx = 0.0;
+  const double cy = md.phase == Phase::kEngaging ? m.collapse_stiffness * (m.stroke - pmy) : 0.0;
+  double ffx[2] = {0.0, 0.0}, ffy[2] = {0.0, 0.0};
+  for (int i = 0; i < 2; ++i) {
+    if (m.foam_enabled && md.foam_in[i]) {
+      ffx[i] = -m.foam_tangential_damping * vfx[i];
+      ffy[i] = m.foam_stiffness * fd[i] +
+               m.foam_normal_damping * (1.0 + m.foam_damping_gain * std::max(fd[i], 0.0)) * fdr[i];
+    }
+  }
+  double wx = 0.0, wy = 0.0;
+  if (md.wall_in) {
+    wx = -m.wall_tangential_damping * vmx;
+    wy = m.wall_stiffness * (-pmy) + m.wall_normal_damping * (-vmy);
+  }
+  double rbx = 0.0, rby = 0.0;
+  if (md.phase == Phase::kLatched) {
+    const double k = -m.rebound_stiffness;
+    rbx = k * (pmx - md.anchor_x) - m.rebound_damping * vmx;
+    rby = k * pmy - m.rebound_damping * vmy;
+  }
+  const double ex = 0.0, ey = 0.0, etorque = 0.0;
+  const double tx = gx + cx + ffx[0] + ffx[1] + wx + rbx + ex;
+  const double ty = gy + cy + ffy[0] + ffy[1] + wy + rby + ey;
+  const double mx = cx + wx + rbx, my = cy + wy + rby;
+  const double torque = (rmx * my - rmy * mx) + (rfx[0] * ffy[0] - rfy[0] * ffx[0]) +
+                        (rfx[1] * ffy[1] - rfy[1] * ffx[1]) + etorque;
+  // zd is a fixed vector (Mode::kFast only). Stored as pairs (the padding element stays
+  // 0): the next stage's linear combination
+  // reads this vector in 16-byte pairs at once, and a pair load from two 8-byte stores
+  // cannot be forwarded from the store buffer.
+  typedef double Pair __attribute__((vector_size(16)));  // built in registers
+  const Pair out[kFixedVectorStorage / 2] = {Pair{vx, vy}, Pair{omega, tx / m.mass},
+                                             Pair{ty / m.mass, torque / m.inertia},
+                                             Pair{-cy * vmy, 0.0}};
+  std::memcpy(zd, out, sizeof out);
+}
+
+// The right-hand side. kEffects false: a model without effects (no effect hooks called, so
+// the force terms stay in registers); the same bits as with kEffects true for such a model.
+template <bool kEffects>
+int RhsT(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
+  if constexpr (!kEffects) {
+    auto* run = static_cast<RunContext*>(user);
+    const State st = ToState(FixedData(zv));
+    double c, s;
+    run->SinCos(st.theta, &c, &s);
+    DerivativeWithoutEffects(*run->model, run->gravity, run->modes, FixedData(zv), c, s,
+                             FixedData(zdotv));
+    return 0;
+  }
   auto* run = static_cast<RunContext*>(user);
   const CompiledModel& m = *run->model;
-  const double* z = N_VGetArrayPointer(zv);
-  double* zd = N_VGetArrayPointer(zdotv);
+  const double* z = FixedData(zv);
+  double* zd = FixedData(zdotv);
   const State st = ToState(z);
   Kinematics kin;
-  model::ComputeKinematics(m, st, &kin);
+  run->ComputeKinematics(st, &kin);
   ForceBreakdown f;
-  model::ComputeForces(m, run->gravity, run->modes, st, kin, &f);
+  model::ComputeForcesT<kEffects>(m, run->gravity, run->modes, st, kin, &f);
   zd[0] = st.vx;
   zd[1] = st.vy;
   zd[2] = st.omega;
@@ -135,6 +243,7 @@ int Rhs(sunrealtype /*t*/, N_Vector zv, N_Vector zdotv, void* user) {
   zd[6] = -f.collapse.y() * kin.v_mech.y();
   return 0;
 }
+constexpr ARKRhsFn Rhs = RhsT<true>;
 
 // A contact that has opened closes again only once it would push with at least this force.
 // Without it a foam point grazing the surface while the vehicle recedes at the foam's own
@@ -148,10 +257,10 @@ constexpr double kCloseForce = 1e-3;  // N
 // call, which would break the no-allocation guarantee of a trajectory.)
 int DenseJacobian(sunrealtype t, N_Vector z, N_Vector fz, SUNMatrix jac, void* user, N_Vector tmp1,
                   N_Vector tmp2, N_Vector /*tmp3*/) {
-  const double* zp = N_VGetArrayPointer(z);
-  const double* fp = N_VGetArrayPointer(fz);
-  double* shifted = N_VGetArrayPointer(tmp1);
-  const double* fshift = N_VGetArrayPointer(tmp2);
+  const double* zp = FixedData(z);
+  const double* fp = FixedData(fz);
+  double* shifted = FixedData(tmp1);
+  const double* fshift = FixedData(tmp2);
   constexpr double kSqrtEps = 1.4901161193847656e-08;
   constexpr double kScale[kNumState] = {1e-2, 1e-2, 1e-1, 1.0, 1.0, 10.0, 1e-2};
   for (int i = 0; i < kNumState; ++i) shifted[i] = zp[i];
@@ -175,17 +284,91 @@ inline double ContactEvent(bool in_contact, double stiffness, double delta, doub
   return std::min((stiffness > 0 ? stiffness : 1.0) * delta, force - kCloseForce);
 }
 
-// Event functions. Also samples the figures that are maxima over the trajectory: the
-// integrator evaluates g at every step end, so maxima are taken over step ends and the
-// iterates of root location.
+// Pieces of the event functions, shared by the full set (CVODE) and the per-phase sets
+// (ERKStep), so both compute the same values.
+
+// Foam pairs i = 0, 1 into g[0], g[1].
+inline void FoamEvents(const CompiledModel& m, const Modes& md, const Kinematics& kin, double* g,
+                       PendingMaxima::Sample* sample) {
+  for (int i = 0; i < 2; ++i) {
+    if (!m.foam_enabled) {
+      g[i] = 1.0;
+      continue;
+    }
+    g[i] = ContactEvent(md.foam_in[i], m.foam_stiffness, kin.foam_delta[i],
+                        model::FoamNormalForce(m, kin, i));
+    sample->foam_compression = std::max(sample->foam_compression, kin.foam_delta[i]);
+  }
+}
+
+// After the latch: wall, limit surface, energy stop and load peak into g[0..3].
+template <bool kEffects>
+inline void LatchedEvents(const RunContext& run, const CompiledModel& m, const Modes& md,
+                          const State& st, const Kinematics& kin, double* g,
+                          PendingMaxima::Sample* sample) {
+  g[0] = ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta, model::WallNormalForce(m, kin));
+  model::PadLoad load;
+  if constexpr (kEffects) {
+    ForceBreakdown f;
+    model::ComputeForcesT<true>(m, run.gravity, md, st, kin, &f);
+    load = f.pad_load;
+  } else {
+    // Only the pad load is needed: the rebound spring's force as ComputeForcesT computes
+    // it, component by component (no effect changes it here).
+    const double k = -m.rebound_stiffness;
+    load.shear = -(k * (kin.p_mech.x() - md.anchor_x) - m.rebound_damping * kin.v_mech.x());
+    load.normal = -(k * kin.p_mech.y() - m.rebound_damping * kin.v_mech.y());
+  }
+  const model::LimitSurface& limit = m.limit();
+  const double surface_fraction = limit.LoadFraction(load);
+  const double fraction = model::ScaleLoadFraction(m, st, surface_fraction);
+  g[1] = 1.0 - fraction;
+  sample->load_fraction = fraction;
+  // The pad force is only a candidate for its maximum: below the largest value kept so far
+  // (with a margin far above rounding) it cannot be the maximum, and hypot is not needed.
+  const double shear = load.shear, pull = std::max(load.normal, 0.0);
+  const double kept = run.figures->peak_rebound_force;
+  sample->pad_force = run.use_caches && shear * shear + pull * pull < (1.0 - 1e-9) * kept * kept
+                          ? 0.0
+                          : std::hypot(shear, pull);
+  g[2] =
+      run.energy_stop ? model::LatchedEnergy(m, run.gravity, md, st, kin) - run.safe_energy : 1.0;
+  // Rate of change of the load fraction (analytic, for an undamped spring dF/dt =
+  // k_r v_M): its zero from above is a peak. A detection-only root: the dynamics do not
+  // change there, so no re-initialisation. Below 5% of the limit (e.g. the spring in
+  // compression, where the fraction is flat) peaks do not matter and the function would
+  // sit on zero.
+  g[3] =
+      fraction > 0.05
+          ? limit.FractionRate(
+                load, {m.rebound_stiffness * kin.v_mech.x(), m.rebound_stiffness * kin.v_mech.y()},
+                surface_fraction)
+          : 1.0;
+}
+
+// The enabled effects' event functions from g[0].
+inline void EffectEvents(const CompiledModel& m, const Modes& md, const State& st,
+                         const Kinematics& kin, double* g) {
+  int k = 0;
+  for (int i = 0; i < m.effects.count; ++i) {
+    const auto& a = m.effects.items[i];
+    a.effect->Events(a, m, md, st, kin, g + k);
+    k += a.effect->num_events();
+  }
+}
+
+// Event functions (all of them, in the order of enum Root; those of other phases are
+// constant). Also samples the figures that are maxima over the trajectory: the integrator
+// evaluates g at every step end, so maxima are taken over step ends and the iterates of
+// root location.
 int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
   auto* run = static_cast<RunContext*>(user);
   const CompiledModel& m = *run->model;
   const Modes& md = run->modes;
-  const double* z = N_VGetArrayPointer(zv);
+  const double* z = FixedData(zv);
   const State st = ToState(z);
   Kinematics kin;
-  model::ComputeKinematics(m, st, &kin);
+  run->ComputeKinematics(st, &kin);
   const double y_mech = kin.p_mech.y();
 
   g[kTip] = md.phase == Phase::kApproach ? y_mech - m.stroke : 1.0;
@@ -194,36 +377,11 @@ int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
       md.phase == Phase::kLatched && run->wall_released && !run->rebound_peak_seen;
   g[kTurnBack] = (md.phase == Phase::kEngaging || watch_peak) ? -kin.v_mech.y() : 1.0;
   PendingMaxima::Sample sample{t, 0, 0, 0};
-  for (int i = 0; i < 2; ++i) {
-    if (!m.foam_enabled) {
-      g[kFoam0 + i] = 1.0;
-      continue;
-    }
-    g[kFoam0 + i] = ContactEvent(md.foam_in[i], m.foam_stiffness, kin.foam_delta[i],
-                                 model::FoamNormalForce(m, kin, i));
-    sample.foam_compression = std::max(sample.foam_compression, kin.foam_delta[i]);
-  }
+  FoamEvents(m, md, kin, g + kFoam0, &sample);
+  static_assert(kFoam1 == kFoam0 + 1 && kLimit == kWall + 1 && kEnergy == kWall + 2 &&
+                kLoadPeak == kWall + 3);
   if (md.phase == Phase::kLatched) {
-    g[kWall] =
-        ContactEvent(md.wall_in, m.wall_stiffness, kin.wall_delta, model::WallNormalForce(m, kin));
-    ForceBreakdown f;
-    model::ComputeForces(m, run->gravity, md, st, kin, &f);
-    const double fraction = model::PadLoadFraction(m, st, f.pad_load);
-    g[kLimit] = 1.0 - fraction;
-    sample.load_fraction = fraction;
-    sample.pad_force = std::hypot(f.pad_load.shear, std::max(f.pad_load.normal, 0.0));
-    g[kEnergy] = run->energy_stop
-                     ? model::LatchedEnergy(m, run->gravity, md, st, kin) - run->safe_energy
-                     : 1.0;
-    // Rate of change of the load fraction (analytic, for an undamped spring dF/dt =
-    // k_r v_M): its zero from above is a peak. A detection-only root: the dynamics do not
-    // change there, so no re-initialisation. Below 5% of the limit (e.g. the spring in
-    // compression, where the fraction is flat) peaks do not matter and the function would
-    // sit on zero.
-    g[kLoadPeak] = fraction > 0.05
-                       ? m.limit().FractionRate(f.pad_load, {m.rebound_stiffness * kin.v_mech.x(),
-                                                             m.rebound_stiffness * kin.v_mech.y()})
-                       : 1.0;
+    LatchedEvents<true>(*run, m, md, st, kin, g + kWall, &sample);
   } else {
     g[kWall] = 1.0;
     g[kLimit] = 1.0;
@@ -231,14 +389,58 @@ int Roots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
     g[kLoadPeak] = 1.0;
   }
   run->pending.Add(run->figures, sample);
-  int k = kBaseRoots;
-  for (int i = 0; i < m.effects.count; ++i) {
-    const auto& a = m.effects.items[i];
-    a.effect->Events(a, m, md, st, kin, g + k);
-    k += a.effect->num_events();
-  }
+  EffectEvents(m, md, st, kin, g + kBaseRoots);
   return 0;
 }
+
+// The event functions of one phase only (ERKStep keeps an integrator per phase): the
+// root finder then neither evaluates nor scans the functions that are constant in this
+// phase. Which enum Root each slot is: kPhaseRoots[phase]; the effects' functions follow.
+constexpr int kMaxPhaseRoots = 7;
+struct PhaseRootLayout {
+  int count;
+  int root[kMaxPhaseRoots];
+};
+constexpr PhaseRootLayout kPhaseRoots[3] = {
+    {3, {kTip, kFoam0, kFoam1}},
+    {4, {kLatch, kTurnBack, kFoam0, kFoam1}},
+    {7, {kTurnBack, kFoam0, kFoam1, kWall, kLimit, kEnergy, kLoadPeak}},
+};
+
+template <Phase P, bool kEffects>
+int PhaseRoots(sunrealtype t, N_Vector zv, sunrealtype* g, void* user) {
+  auto* run = static_cast<RunContext*>(user);
+  const CompiledModel& m = *run->model;
+  const Modes& md = run->modes;
+  const double* z = FixedData(zv);
+  const State st = ToState(z);
+  Kinematics kin;
+  run->ComputeKinematics(st, &kin);
+  PendingMaxima::Sample sample{t, 0, 0, 0};
+  if constexpr (P == Phase::kApproach) {
+    g[0] = kin.p_mech.y() - m.stroke;
+    FoamEvents(m, md, kin, g + 1, &sample);
+  } else if constexpr (P == Phase::kEngaging) {
+    g[0] = kin.p_mech.y();
+    g[1] = -kin.v_mech.y();
+    FoamEvents(m, md, kin, g + 2, &sample);
+  } else {
+    g[0] = run->wall_released && !run->rebound_peak_seen ? -kin.v_mech.y() : 1.0;
+    FoamEvents(m, md, kin, g + 1, &sample);
+    LatchedEvents<kEffects>(*run, m, md, st, kin, g + 3, &sample);
+  }
+  run->pending.Add(run->figures, sample);
+  if (kEffects) EffectEvents(m, md, st, kin, g + kPhaseRoots[static_cast<int>(P)].count);
+  return 0;
+}
+
+// PhaseRoots instantiations: [effects][phase].
+constexpr ARKRootFn kPhaseRootFns[2][3] = {
+    {PhaseRoots<Phase::kApproach, false>, PhaseRoots<Phase::kEngaging, false>,
+     PhaseRoots<Phase::kLatched, false>},
+    {PhaseRoots<Phase::kApproach, true>, PhaseRoots<Phase::kEngaging, true>,
+     PhaseRoots<Phase::kLatched, true>},
+};
 
 void SilentErrorHandler(int error_code, const char* module, const char* function, char* msg,
                         void* user) {
@@ -255,13 +457,25 @@ void Check(int flag, const char* what) {
 }
 
 // A thin adapter over CVODE and ARKODE/ERKStep so the event loop is written once.
+// ERKStep runs one integrator per phase, each with only that phase's event functions
+// (kPhaseRoots); CVODE one integrator with all of them (enum Root).
 struct Backend {
   perch::v1::Solver::Method method = perch::v1::Solver::ADAMS;
-  void* mem = nullptr;
+  void* mem = nullptr;  // the integrator of the current phase
+  void* erk_phase[3] = {nullptr, nullptr, nullptr};
+  ARKRhsFn rhs = Rhs;      // ERKStep: RhsT<false> for a model without effects
+  bool per_phase = false;  // ERKStep in Mode::kFast: one integrator per phase
+  int effect_events = 0;
+  Phase phase = Phase::kApproach;
 
   bool erk() const { return method == perch::v1::Solver::ERK_DP; }
+  // Switches to the phase's integrator (ERKStep; CVODE keeps its one). Re-initialise next.
+  void SelectPhase(Phase p) {
+    phase = p;
+    if (per_phase) mem = erk_phase[static_cast<int>(p)];
+  }
   int Reinit(double t0, N_Vector z) const {
-    return erk() ? ERKStepReInit(mem, Rhs, t0, z) : CVodeReInit(mem, t0, z);
+    return erk() ? ERKStepReInit(mem, rhs, t0, z) : CVodeReInit(mem, t0, z);
   }
   int SetStopTime(double t) const {
     return erk() ? ERKStepSetStopTime(mem, t) : CVodeSetStopTime(mem, t);
@@ -287,8 +501,18 @@ struct Backend {
   }
   bool IsRoot(int flag) const { return flag == (erk() ? ARK_ROOT_RETURN : CV_ROOT_RETURN); }
   bool IsStop(int flag) const { return flag == (erk() ? ARK_TSTOP_RETURN : CV_TSTOP_RETURN); }
+  // Root directions in the order of enum Root (then the effects'), whatever the layout.
   int RootInfo(int* found) const {
-    return erk() ? ERKStepGetRootInfo(mem, found) : CVodeGetRootInfo(mem, found);
+    if (!erk()) return CVodeGetRootInfo(mem, found);
+    if (!per_phase) return ERKStepGetRootInfo(mem, found);
+    int compact[kMaxPhaseRoots + model::EffectSet::kMax * model::Effect::kMaxEvents];
+    const int flag = ERKStepGetRootInfo(mem, compact);
+    if (flag < 0) return flag;
+    const PhaseRootLayout& layout = kPhaseRoots[static_cast<int>(phase)];
+    std::fill(found, found + kBaseRoots + effect_events, 0);
+    for (int i = 0; i < layout.count; ++i) found[layout.root[i]] = compact[i];
+    for (int e = 0; e < effect_events; ++e) found[kBaseRoots + e] = compact[layout.count + e];
+    return flag;
   }
   // Counters restart at every re-initialisation: called once per segment.
   void AccumulateStats(Figures* f) const {
@@ -317,25 +541,32 @@ struct Simulator::Impl {
   N_Vector atol = nullptr;
   void* cvode_adams = nullptr;
   void* cvode_bdf = nullptr;
-  void* erk = nullptr;
+  void* erk[3] = {nullptr, nullptr, nullptr};  // one per phase
   SUNNonlinearSolver fixed_point = nullptr;
   SUNMatrix dense = nullptr;
   SUNLinearSolver dense_solver = nullptr;
-  int roots_adams = -1, roots_bdf = -1, roots_erk = -1;  // root counts initialised
+  int roots_adams = -1, roots_bdf = -1;  // root counts initialised
+  int roots_erk[3] = {-1, -1, -1};
+  ARKRootFn root_fn_erk[3] = {nullptr, nullptr, nullptr};
+  model::SafeEnergyBoundCache safe_energy;
   RunContext run;
   int rootsfound[kMaxRoots] = {};
 
-  Impl();
+  bool generic = false;  // Mode::kGeneric
+  int roots_erk_generic = -1;
+
+  explicit Impl(Mode mode);
   ~Impl();
   Backend Prepare(const CompiledModel& m);
   Result Simulate(const CompiledModel& m, const Scenario& sc, TraceSink* sink, double dt);
 };
 
-Simulator::Impl::Impl() {
+Simulator::Impl::Impl(Mode mode) : generic(mode == Mode::kGeneric) {
   Check(SUNContext_Create(nullptr, &ctx), "SUNContext_Create");
-  z = N_VNew_Serial(kNumState, ctx);
-  atol = N_VNew_Serial(kNumState, ctx);
-  if (z == nullptr || atol == nullptr) throw std::runtime_error("N_VNew_Serial failed");
+  static_assert(kNumState == kFixedVectorLength, "the state vector has a fixed length");
+  z = generic ? N_VNew_Serial(kNumState, ctx) : NewFixedVector(ctx);
+  atol = generic ? N_VNew_Serial(kNumState, ctx) : NewFixedVector(ctx);
+  if (z == nullptr || atol == nullptr) throw std::runtime_error("NewFixedVector failed");
   N_VConst(0.0, z);
   N_VConst(1e-8, atol);
 }
@@ -343,7 +574,9 @@ Simulator::Impl::Impl() {
 Simulator::Impl::~Impl() {
   if (cvode_adams) CVodeFree(&cvode_adams);
   if (cvode_bdf) CVodeFree(&cvode_bdf);
-  if (erk) ERKStepFree(&erk);
+  for (void*& e : erk) {
+    if (e) ERKStepFree(&e);
+  }
   if (fixed_point) SUNNonlinSolFree(fixed_point);
   if (dense_solver) SUNLinSolFree(dense_solver);
   if (dense) SUNMatDestroy(dense);
@@ -356,7 +589,7 @@ Simulator::Impl::~Impl() {
 // sets tolerances and the root functions for this trajectory.
 Backend Simulator::Impl::Prepare(const CompiledModel& m) {
   const perch::v1::Solver& solver = m.solver;
-  double* at = N_VGetArrayPointer(atol);
+  double* at = FixedData(atol);
   at[0] = at[1] = solver.atol_position();
   at[2] = solver.atol_angle();
   at[3] = at[4] = solver.atol_velocity();
@@ -383,15 +616,19 @@ Backend Simulator::Impl::Prepare(const CompiledModel& m) {
       roots_initialised = &roots_bdf;
       break;
     case perch::v1::Solver::ERK_DP:
-      if (!erk) {
-        erk = ERKStepCreate(Rhs, 0.0, z, ctx);
-        if (!erk) throw std::runtime_error("ERKStepCreate failed");
-        Check(ERKStepSetTableNum(erk, ARKODE_DORMAND_PRINCE_7_4_5), "ERKStepSetTableNum");
-        Check(ERKStepSetInterpolantDegree(erk, kErkInterpolantDegree),
+      for (int p = 0; p < 3; ++p) {
+        if (erk[p]) continue;
+        erk[p] = ERKStepCreate(Rhs, 0.0, z, ctx);
+        if (!erk[p]) throw std::runtime_error("ERKStepCreate failed");
+        Check(ERKStepSetTableNum(erk[p], ARKODE_DORMAND_PRINCE_7_4_5), "ERKStepSetTableNum");
+        Check(ERKStepSetInterpolantDegree(erk[p], kErkInterpolantDegree),
               "ERKStepSetInterpolantDegree");
       }
-      be.mem = erk;
-      roots_initialised = &roots_erk;
+      for (int p = 0; p < 3; ++p) be.erk_phase[p] = erk[p];
+      be.per_phase = !generic;
+      be.rhs = !generic && m.effects.count == 0 ? RhsT<false> : RhsT<true>;
+      be.effect_events = m.effects.num_events;
+      be.mem = erk[0];
       break;
     default:
       if (!cvode_adams) {
@@ -405,19 +642,42 @@ Backend Simulator::Impl::Prepare(const CompiledModel& m) {
       be.mem = cvode_adams;
       roots_initialised = &roots_adams;
   }
+  be.SelectPhase(Phase::kApproach);
+  if (be.erk() && generic) {
+    // One integrator (erk[0]) with every event function.
+    void* mem = erk[0];
+    Check(ERKStepSetUserData(mem, &run), "ERKStepSetUserData");
+    Check(ERKStepSVtolerances(mem, solver.rtol(), atol), "ERKStepSVtolerances");
+    Check(ERKStepSetMaxNumSteps(mem, solver.max_steps()), "ERKStepSetMaxNumSteps");
+    Check(ERKStepSetErrHandlerFn(mem, SilentErrorHandler, &run), "ERKStepSetErrHandlerFn");
+    if (roots_erk_generic != nroots) {
+      Check(ERKStepRootInit(mem, nroots, Roots), "ERKStepRootInit");
+      Check(ERKStepSetNoInactiveRootWarn(mem), "ERKStepSetNoInactiveRootWarn");
+      roots_erk_generic = nroots;
+    }
+  } else if (be.erk()) {
+    // Every phase's integrator gets this trajectory's settings; the later ones are
+    // re-initialised when their phase begins.
+    for (int p = 0; p < 3; ++p) {
+      void* mem = erk[p];
+      Check(ERKStepSetUserData(mem, &run), "ERKStepSetUserData");
+      Check(ERKStepSVtolerances(mem, solver.rtol(), atol), "ERKStepSVtolerances");
+      Check(ERKStepSetMaxNumSteps(mem, solver.max_steps()), "ERKStepSetMaxNumSteps");
+      Check(ERKStepSetErrHandlerFn(mem, SilentErrorHandler, &run), "ERKStepSetErrHandlerFn");
+      const int n = kPhaseRoots[p].count + m.effects.num_events;
+      const ARKRootFn fn = kPhaseRootFns[m.effects.count == 0 ? 0 : 1][p];
+      if (roots_erk[p] != n || root_fn_erk[p] != fn) {
+        // A new count reallocates (a new function alone does not): only on change.
+        Check(ERKStepRootInit(mem, n, fn), "ERKStepRootInit");
+        Check(ERKStepSetNoInactiveRootWarn(mem), "ERKStepSetNoInactiveRootWarn");
+        roots_erk[p] = n;
+        root_fn_erk[p] = fn;
+      }
+    }
+  }
   Check(be.Reinit(0.0, z), "ReInit");
   Check(be.SetInitStep(0.0), "SetInitStep");
-  if (be.erk()) {
-    Check(ERKStepSetUserData(be.mem, &run), "ERKStepSetUserData");
-    Check(ERKStepSVtolerances(be.mem, solver.rtol(), atol), "ERKStepSVtolerances");
-    Check(ERKStepSetMaxNumSteps(be.mem, solver.max_steps()), "ERKStepSetMaxNumSteps");
-    Check(ERKStepSetErrHandlerFn(be.mem, SilentErrorHandler, &run), "ERKStepSetErrHandlerFn");
-    if (*roots_initialised != nroots) {  // re-initialising roots reallocates: only on change
-      Check(ERKStepRootInit(be.mem, nroots, Roots), "ERKStepRootInit");
-      Check(ERKStepSetNoInactiveRootWarn(be.mem), "ERKStepSetNoInactiveRootWarn");
-      *roots_initialised = nroots;
-    }
-  } else {
+  if (!be.erk()) {
     Check(CVodeSetUserData(be.mem, &run), "CVodeSetUserData");
     Check(CVodeSVtolerances(be.mem, solver.rtol(), atol), "CVodeSVtolerances");
     Check(CVodeSetMaxNumSteps(be.mem, solver.max_steps()), "CVodeSetMaxNumSteps");
@@ -442,6 +702,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
   Result result;
   Figures& fig = result.figures;
   run = RunContext{};
+  run.use_caches = !generic;
   run.model = &m;
   run.figures = &fig;
   run.gravity = model::EffectiveGravity(m, sc.surface_angle_deg * kDegToRad);
@@ -464,7 +725,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     }
     s0.y = solver.initial_clearance() - lowest;
   }
-  double* zp = N_VGetArrayPointer(z);
+  double* zp = FixedData(z);
   zp[0] = s0.x;
   zp[1] = s0.y;
   zp[2] = s0.theta;
@@ -472,7 +733,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
   zp[4] = s0.vy;
   zp[5] = s0.omega;
   zp[6] = 0.0;
-  const Backend be = Prepare(m);
+  Backend be = Prepare(m);
 
   // --- Event loop: integrate to the next root or stop time, switch modes, re-initialise.
   Modes& md = run.modes;
@@ -556,7 +817,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     }
     const State st = ToState(zp);
     Kinematics kin;
-    model::ComputeKinematics(m, st, &kin);
+    run.ComputeKinematics(st, &kin);
     bool modes_changed = false;
 
     if (rootsfound[kLimit] != 0 && md.phase == Phase::kLatched) {
@@ -604,7 +865,8 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     // dynamics changes here, so no re-initialisation.
     if (!done && run.energy_stop_allowed && !run.energy_stop && run.rebound_peak_seen &&
         run.load_peak_seen) {
-      run.safe_energy = model::SafeEnergyBound(m, run.gravity);
+      run.safe_energy =
+          generic ? model::SafeEnergyBound(m, run.gravity) : safe_energy.Get(m, run.gravity);
       if (model::LatchedEnergy(m, run.gravity, md, st, kin) < run.safe_energy) {
         std::snprintf(result.message, sizeof(result.message),
                       "perched: past the first rebound peak the remaining energy cannot load "
@@ -695,6 +957,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
     // The right-hand side changed: restart the integrator at the root.
     const double h_last = be.LastStep();
     be.AccumulateStats(&fig);
+    be.SelectPhase(md.phase);
     if (be.Reinit(t, z) < 0 || be.SetInitStep(kRestartStepFraction * h_last) < 0 ||
         be.SetStopTime(t_stop) < 0) {
       std::snprintf(result.message, sizeof(result.message), "re-initialisation failed: %s",
@@ -711,7 +974,7 @@ Result Simulator::Impl::Simulate(const CompiledModel& m, const Scenario& sc, Tra
   return result;
 }
 
-Simulator::Simulator() : impl_(std::make_unique<Impl>()) {}
+Simulator::Simulator(Mode mode) : impl_(std::make_unique<Impl>(mode)) {}
 Simulator::~Simulator() = default;
 
 Result Simulator::Run(const CompiledModel& model, const Scenario& scenario) {
