@@ -41,8 +41,9 @@ add_test(NAME calibration_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/calibration_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})
 # A deterministic slice of the calibration study (bench/calibration_study.py --slice):
-# campaigns from the independent twin and from a perturbed lab, with and without a hidden
-# effect; the full rates are a bench command (README, CALIBRATION.md).
+# campaigns from the independent twin and from a perturbed lab on the small design, with and
+# without a hidden effect, and the posterior-predictive coverage of fresh campaigns of the
+# same labs (>= 85%); the full rates are a bench command (README, CALIBRATION.md).
 add_test(NAME calibration_study_test
          COMMAND python3 ${CMAKE_SOURCE_DIR}/bench/calibration_study.py --slice --check --jobs 2)
 set_tests_properties(calibration_study_test PROPERTIES
