@@ -37,6 +37,7 @@ add_library(perch_cli_lib STATIC
   cli/calibration_commands.cc
   cli/envelope_commands.cc
   cli/model_loading.cc
+  cli/params_command.cc
   cli/progress.cc
   cli/run_command.cc
   cli/service_commands.cc

@@ -44,6 +44,9 @@ add_test(NAME calibration_study_test
 set_tests_properties(calibration_study_test PROPERTIES
   ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
   TIMEOUT 3000 RUN_SERIAL TRUE)
+add_test(NAME params_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/params_cli_test.sh $<TARGET_FILE:perch>
+                 ${CMAKE_SOURCE_DIR})
 add_test(NAME run_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})

@@ -6,6 +6,7 @@
 #include "build_info.h"
 #include "client/cli/calibration_commands.h"
 #include "client/cli/envelope_commands.h"
+#include "client/cli/params_command.h"
 #include "client/cli/run_command.h"
 #include "client/cli/service_commands.h"
 #include "client/cli/simulate_command.h"
@@ -18,6 +19,7 @@ int main(int argc, char** argv) {
                                         perch::kSundialsBuild);
   int exit_code = 0;
   perch::cli::AddSimulateCommand(app, &exit_code);
+  perch::cli::AddParamsCommand(app, &exit_code);
   perch::cli::AddRunCommand(app, &exit_code);
   perch::cli::AddEnvelopeCommand(app, &exit_code);
   perch::cli::AddCompareCommand(app, &exit_code);

@@ -349,6 +349,12 @@ std::string Shortest(double v) {
   return std::string(buf, res.ptr);
 }
 
+// "  # kg, 0.005 to 10: vehicle mass m", or nothing when the schema says nothing.
+std::string Comment(const FieldDescriptor* f) {
+  const std::string d = DescribeField(f);
+  return d.empty() ? std::string() : "  # " + d;
+}
+
 void AppendYaml(const Message& msg, int indent, std::ostringstream& out) {
   const Descriptor* type = msg.GetDescriptor();
   const Reflection* refl = msg.GetReflection();
@@ -390,25 +396,26 @@ void AppendYaml(const Message& msg, int indent, std::ostringstream& out) {
         break;
       case FieldDescriptor::CPPTYPE_DOUBLE:
         if (f->has_presence() && !refl->HasField(msg, f)) break;
-        out << pad << f->name() << ": " << Shortest(refl->GetDouble(msg, f)) << "\n";
+        out << pad << f->name() << ": " << Shortest(refl->GetDouble(msg, f)) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_FLOAT:
-        out << pad << f->name() << ": " << refl->GetFloat(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetFloat(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_INT32:
-        out << pad << f->name() << ": " << refl->GetInt32(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetInt32(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_INT64:
-        out << pad << f->name() << ": " << refl->GetInt64(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetInt64(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_UINT32:
-        out << pad << f->name() << ": " << refl->GetUInt32(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetUInt32(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_UINT64:
-        out << pad << f->name() << ": " << refl->GetUInt64(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetUInt64(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_BOOL:
-        out << pad << f->name() << ": " << (refl->GetBool(msg, f) ? "true" : "false") << "\n";
+        out << pad << f->name() << ": " << (refl->GetBool(msg, f) ? "true" : "false") << Comment(f)
+            << "\n";
         break;
       case FieldDescriptor::CPPTYPE_STRING:
         if (!refl->GetString(msg, f).empty()) {
@@ -420,7 +427,7 @@ void AppendYaml(const Message& msg, int indent, std::ostringstream& out) {
         if (ev->number() == 0) break;
         std::string name = ev->name();
         for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-        out << pad << f->name() << ": " << name << "\n";
+        out << pad << f->name() << ": " << name << "  # one of: " << EnumChoices(f) << "\n";
         break;
       }
     }
@@ -467,6 +474,21 @@ Status ValidateRangesAt(const Message& msg, const std::string& prefix) {
 }
 
 }  // namespace
+
+std::string DescribeField(const FieldDescriptor* field) {
+  const auto& opts = field->options();
+  const FieldRange r = RangeOf(field);
+  std::string out;
+  if (!r.unit.empty()) out = r.unit == "1" ? "dimensionless" : r.unit;
+  if (std::isfinite(r.min) || std::isfinite(r.max)) {
+    std::ostringstream range;
+    range << Shortest(r.min) << " to " << Shortest(r.max);
+    out += (out.empty() ? "" : ", ") + range.str();
+  }
+  const std::string& doc = opts.GetExtension(perch::v1::doc);
+  if (!doc.empty()) out += (out.empty() ? "" : ": ") + doc;
+  return out;
+}
 
 FieldRange RangeOf(const FieldDescriptor* field) {
   const auto& opts = field->options();

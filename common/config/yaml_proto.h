@@ -73,7 +73,14 @@ struct FieldRange {
 };
 FieldRange RangeOf(const google::protobuf::FieldDescriptor* field);
 
+/// What the schema says about a field, as one line: "kg, 0.005 to 10: vehicle mass m"
+/// (unit, range and meaning from proto/perch/v1/options.proto; parts not declared are left
+/// out, empty if none is).
+std::string DescribeField(const google::protobuf::FieldDescriptor* field);
+
 /// Writes `msg` as YAML (all fields, nested mappings), for `--print-model` and provenance.
+/// Every value carries DescribeField() as a `#` comment (units, range, meaning), so a file
+/// Perch writes documents itself; comments do not change what it reads back as.
 std::string ToYaml(const google::protobuf::Message& msg);
 
 }  // namespace perch::config
