@@ -92,28 +92,58 @@ Provenance MakeProvenance(const perch::v1::SweepSpec& resolved, bool complete) {
   return p;
 }
 
+namespace {
+
+// The columns of envelope.csv, in order: the header and the metadata sidecar both come
+// from this table. Outcome count columns are inserted after `k`.
+struct Column {
+  const char* name;
+  const char* datatype;  // CSVW / XML Schema datatype
+  const char* unit;      // "" if none
+  const char* description;
+};
+constexpr Column kLeadColumns[] = {
+    {"cell", "integer", "", "cell index in the sweep's cell order (joins samples.csv's cell)"},
+    {"configuration", "string", "", "configuration name (the panel)"},
+    {"surface_angle_deg", "double", "deg", "surface inclination: 0 floor, 90 wall, 180 ceiling"},
+    {"pitch_deg", "double", "deg", "commanded body misalignment to the surface"},
+    {"normal_velocity_m_s", "double", "m/s", "commanded v_n (launcher scatter drawn around it)"},
+    {"tangential_velocity_m_s", "double", "m/s", "commanded v_t, positive up-slope"},
+    {"n", "integer", "", "trajectories simulated in the cell"},
+    {"k", "integer", "", "successes"},
+};
+constexpr Column kTailColumns[] = {
+    {"p_hat", "double", "", "k / n (empty when n = 0)"},
+    {"wilson_lo", "double", "", "95% Wilson score interval, lower end"},
+    {"wilson_hi", "double", "", "95% Wilson score interval, upper end"},
+    {"jeffreys_lo", "double", "", "95% Jeffreys interval, lower end"},
+    {"jeffreys_hi", "double", "", "95% Jeffreys interval, upper end"},
+    {"dominant_failure", "string", "", "most frequent non-success outcome; empty if none"},
+    {"uncertain_boundary", "integer", "", "1 if the Wilson interval contains 0.5, else 0"},
+    {"mean_peak_rebound_force_n", "double", "N",
+     "mean peak rebound force over latched trajectories; empty if none latched"},
+    {"mean_limit_margin", "double", "",
+     "mean limit-surface margin over latched trajectories; empty if none latched"},
+    {"mean_latch_time_s", "double", "s",
+     "mean latch time over latched trajectories; empty if none latched"},
+};
+
+}  // namespace
+
 Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path) {
+  (void)prov;  // provenance is in the sidecar (WriteEnvelopeCsvMetadata) and envelope.json
   std::ostringstream out;
-  out << "# perch landing envelope: " << prov.sweep_name << "\n"
-      << "# perch_version: " << prov.perch_version << "\n"
-      << "# git_commit: " << prov.git_commit << "\n"
-      << "# sundials: " << prov.sundials << "\n"
-      << "# solver: " << prov.solver << "\n"
-      << "# model_hash: " << prov.model_hash << "\n"
-      << "# seed: " << prov.seed << "\n"
-      << "# samples_per_cell: " << prov.samples_per_cell << "\n"
-      << "# complete: " << (prov.complete ? "true" : "false") << "\n"
-      << "# intervals: 95% Wilson score and Jeffreys; means over trajectories that latched\n";
-  out << "configuration,surface_angle_deg,pitch_deg,normal_velocity_m_s,tangential_velocity_m_s,"
-         "n,k";
+  bool first = true;
+  for (const Column& c : kLeadColumns) out << (first ? "" : ",") << c.name, first = false;
   for (sim::Outcome o : sim::kAllOutcomes) out << "," << sim::OutcomeName(o);
-  out << ",p_hat,wilson_lo,wilson_hi,jeffreys_lo,jeffreys_hi,dominant_failure,"
-         "uncertain_boundary,mean_peak_rebound_force_n,mean_limit_margin,mean_latch_time_s\n";
-  for (const CellStats& c : env.cells) {
+  for (const Column& c : kTailColumns) out << "," << c.name;
+  out << "\n";
+  for (size_t i = 0; i < env.cells.size(); ++i) {
+    const CellStats& c = env.cells[i];
     const Panel& p = env.panels[static_cast<size_t>(c.panel)];
-    out << p.configuration << "," << Fmt("%.4f", p.surface_angle) << "," << Fmt("%.4f", p.pitch)
-        << "," << Fmt("%.6f", c.normal_velocity) << "," << Fmt("%.6f", c.tangential_velocity) << ","
-        << c.n << "," << c.k;
+    out << i << "," << p.configuration << "," << Fmt("%.4f", p.surface_angle) << ","
+        << Fmt("%.4f", p.pitch) << "," << Fmt("%.6f", c.normal_velocity) << ","
+        << Fmt("%.6f", c.tangential_velocity) << "," << c.n << "," << c.k;
     for (sim::Outcome o : sim::kAllOutcomes) out << "," << c.counts[sim::OutcomeIndex(o)];
     out << "," << Fmt("%.6f", c.p_hat) << "," << Fmt("%.6f", c.wilson_lo) << ","
         << Fmt("%.6f", c.wilson_hi) << "," << Fmt("%.6f", c.jeffreys_lo) << ","
@@ -123,6 +153,46 @@ Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::
         << Fmt("%.6f", c.mean_limit_margin) << "," << Fmt("%.7f", c.mean_latch_time) << "\n";
   }
   return WriteFile(path, out.str());
+}
+
+Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_name,
+                                const std::string& path) {
+  nlohmann::ordered_json columns = nlohmann::ordered_json::array();
+  auto add = [&](const Column& c) {
+    nlohmann::ordered_json col = {{"name", c.name}, {"titles", c.name}, {"datatype", c.datatype}};
+    if (*c.unit) col["perch:unit"] = c.unit;
+    col["dc:description"] = c.description;
+    columns.push_back(col);
+  };
+  for (const Column& c : kLeadColumns) add(c);
+  for (sim::Outcome o : sim::kAllOutcomes) {
+    const std::string name(sim::OutcomeName(o));
+    columns.push_back({{"name", name},
+                       {"titles", name},
+                       {"datatype", "integer"},
+                       {"dc:description", "trajectories that ended " + name}});
+  }
+  for (const Column& c : kTailColumns) add(c);
+  nlohmann::ordered_json j;
+  j["@context"] = {"http://www.w3.org/ns/csvw", {{"perch", "https://perch.invalid/ns#"}}};
+  j["url"] = csv_name;
+  j["dc:conformsTo"] = kEnvelopeCsvFormat;
+  j["dc:title"] = "perch landing envelope: " + prov.sweep_name;
+  j["perch:provenance"] = {
+      {"sweep_name", prov.sweep_name},
+      {"perch_version", prov.perch_version},
+      {"git_commit", prov.git_commit},
+      {"sundials", prov.sundials},
+      {"solver", prov.solver},
+      {"model_hash", prov.model_hash},
+      {"seed", prov.seed},
+      {"samples_per_cell", prov.samples_per_cell},
+      {"complete", prov.complete},
+      {"intervals", "95% Wilson score and Jeffreys; means over trajectories that latched"}};
+  j["dialect"] = {{"header", true}, {"delimiter", ","}};
+  j["null"] = "";
+  j["tableSchema"] = {{"columns", columns}, {"primaryKey", "cell"}};
+  return WriteFile(path, j.dump(1) + "\n");
 }
 
 Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,

@@ -1,6 +1,7 @@
-// Writing and reading envelopes: envelope.csv (tidy, one row per cell, provenance in '#'
-// lines; pandas.read_csv(path, comment='#')) and envelope.json (the same plus the full
-// resolved sweep spec). Formats: client/envelope/ENVELOPE_FORMAT.md. Output is a pure
+// Writing and reading envelopes: envelope.csv (tidy, one row per cell, a header and nothing
+// else: pandas.read_csv(path) as is), its CSVW metadata sidecar envelope.csv-metadata.json
+// (format version, column units and meanings, provenance) and envelope.json (the same plus
+// the full resolved sweep spec). Formats: client/envelope/ENVELOPE_FORMAT.md. Output is a pure
 // function of the envelope and provenance, so equal envelopes give byte-identical files.
 #pragma once
 
@@ -30,7 +31,15 @@ Provenance MakeProvenance(const perch::v1::SweepSpec& resolved, bool complete);
 /// Hex FNV-1a 64 of the models of all configurations (deterministic serialisation).
 std::string ModelHash(const perch::v1::SweepSpec& resolved);
 
+/// The version of envelope.csv's columns, in its sidecar's "dc:conformsTo".
+inline constexpr const char* kEnvelopeCsvFormat = "perch.envelope.csv.v2";
+
+/// envelope.csv: a header and one row per cell; empty fields for missing values.
 Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path);
+/// The W3C CSVW metadata of the CSV called `csv_name` (beside it): format version, every
+/// column's datatype, unit and meaning, and the provenance.
+Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_name,
+                                const std::string& path);
 Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
                          const perch::v1::SweepSpec& resolved, const std::string& path);
 

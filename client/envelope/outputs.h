@@ -1,4 +1,5 @@
-// The set of files an envelope is delivered as: DIR/envelope.{csv,json,svg,png}. Shared by
+// The set of files an envelope is delivered as: DIR/envelope.{csv,json,svg,png} and
+// envelope.csv-metadata.json. Shared by
 // `perch run` and (for the distributed service) `perch envelope ID --out DIR`.
 #pragma once
 
@@ -11,7 +12,7 @@
 
 namespace perch::envelope {
 
-/// Creates `dir` if needed and writes the four files; the first failure is returned.
+/// Creates `dir` if needed and writes the five files; the first failure is returned.
 Status WriteEnvelopeOutputs(const std::string& dir, const Envelope& env, const Provenance& prov,
                             const perch::v1::SweepSpec& resolved,
                             const std::vector<MeasuredPoint>& measured);

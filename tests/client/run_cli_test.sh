@@ -8,6 +8,7 @@ set -u
 perch=$1
 src=$2
 . "$(dirname "$0")/cli_testlib.sh"
+# pandas is Debian's python3-pandas (deploy/setup.sh), so Debian's python reads the files.
 
 # A smaller copy of the main job's sweep (same model, uncertainty and scatter).
 cat >"$tmp/small.yaml" <<YAML
@@ -31,12 +32,23 @@ for args in "--threads 2" "--threads 2 --cells-per-job 5 --samples-per-job 3" \
 done
 
 # --- the outputs ------------------------------------------------------------------------
-python3 - "$tmp/ref" <<'PY' || fail "outputs"
+/usr/bin/python3 - "$tmp/ref" <<'PY' || fail "outputs"
 import csv, json, sys
 d = sys.argv[1]
-rows = [r for r in csv.DictReader(l for l in open(d + "/envelope.csv") if not l.startswith("#"))]
+import pandas
+lines = open(d + "/envelope.csv").read().splitlines()
+assert not any(l.startswith("#") for l in lines), "comment lines in envelope.csv"
+assert not any(f.lower() == "nan" for r in csv.reader(lines) for f in r), "nan in envelope.csv"
+assert len({len(r) for r in csv.reader(lines)}) == 1, "rows of different lengths"
+rows = list(csv.DictReader(open(d + "/envelope.csv")))
 assert len(rows) == 18 * 6, len(rows)
-for col in ["configuration", "normal_velocity_m_s", "tangential_velocity_m_s", "n", "k",
+# pandas with no options: every column, one row per cell, the cell column 0..N-1
+df = pandas.read_csv(d + "/envelope.csv")
+assert df.shape == (108, len(rows[0])), df.shape
+assert list(df["cell"]) == list(range(108))
+assert df["n"].sum() == 108 * 8 and (df["k"] <= df["n"]).all()
+assert df["mean_latch_time_s"].isna().any() and df["mean_latch_time_s"].notna().any()  # empty = missing
+for col in ["cell", "configuration", "normal_velocity_m_s", "tangential_velocity_m_s", "n", "k",
             "success", "no_latch", "jam", "pad_failure", "slip", "solver_error", "p_hat",
             "wilson_lo", "wilson_hi", "jeffreys_lo", "jeffreys_hi", "dominant_failure",
             "uncertain_boundary", "mean_peak_rebound_force_n", "mean_limit_margin"]:
@@ -45,9 +57,14 @@ for r in rows:
     n = int(r["n"]); assert n == 8
     assert sum(int(r[o]) for o in ["success","no_latch","jam","pad_failure","slip","solver_error"]) == n
     assert float(r["wilson_lo"]) <= float(r["p_hat"]) <= float(r["wilson_hi"])
-head = [l for l in open(d + "/envelope.csv") if l.startswith("#")]
-for key in ["perch_version", "git_commit", "model_hash", "seed: 2014", "sundials", "solver", "complete: true"]:
-    assert any(key in l for l in head), key
+meta = json.load(open(d + "/envelope.csv-metadata.json"))
+assert meta["url"] == "envelope.csv" and meta["dc:conformsTo"] == "perch.envelope.csv.v2"
+assert [c["name"] for c in meta["tableSchema"]["columns"]] == list(rows[0].keys())
+units = {c["name"]: c.get("perch:unit") for c in meta["tableSchema"]["columns"]}
+assert units["normal_velocity_m_s"] == "m/s" and units["mean_peak_rebound_force_n"] == "N"
+pv = meta["perch:provenance"]
+assert pv["seed"] == 2014 and pv["complete"] is True and pv["model_hash"] and pv["git_commit"]
+assert pv["sundials"] and pv["solver"].startswith("ERK_DP")
 j = json.load(open(d + "/envelope.json"))
 assert j["provenance"]["complete"] is True and len(j["cells"]) == 108
 assert j["sweep"]["configurations"][0]["resolved_model"]["body"]["mass"] == 0.12
