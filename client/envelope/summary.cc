@@ -89,29 +89,101 @@ std::vector<PanelSummary> Summarise(const Envelope& env) {
   return out;
 }
 
-std::string SummaryText(const Envelope& env) {
-  std::string out = "envelope " + env.sweep_name + (env.complete ? "" : " (incomplete)") + ", " +
-                    std::to_string(env.planned_per_cell) + " samples per cell\n";
-  for (const PanelSummary& s : Summarise(env)) {
-    char buf[512];
-    std::snprintf(buf, sizeof(buf),
-                  "%s\n  success area %s (m/s)^2; %d of %d cells perch (p >= 0.5); %d "
-                  "uncertain boundary cells\n  at v_t = %.2f m/s perches from v_n = %s to %s "
-                  "m/s\n  failing cells by dominant mode:",
-                  s.label.c_str(), Area(s.success_area).c_str(), s.success_cells, s.cells,
-                  s.uncertain_cells, s.row_vt, Speed(s.min_perch_vn).c_str(),
-                  Speed(s.max_perch_vn).c_str());
-    out += buf;
-    bool any = false;
+namespace {
+
+std::string Fixed3(double v) {
+  if (!std::isfinite(v)) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.3f", v);
+  return buf;
+}
+
+// "no_latch 20, jam 3" (outcomes other than success, most frequent first), or "".
+std::string Failures(const CellStats& c) {
+  std::string out;
+  for (sim::Outcome o : sim::kAllOutcomes) {
+    const uint32_t n = c.counts[sim::OutcomeIndex(o)];
+    if (o == sim::Outcome::kSuccess || n == 0) continue;
+    out.append(out.empty() ? "" : ", ")
+        .append(sim::OutcomeName(o))
+        .append(" ")
+        .append(std::to_string(n));
+  }
+  return out;
+}
+
+// Small sweeps: every cell's k/n with its interval.
+std::string CellLines(const Envelope& env) {
+  std::string out;
+  for (const Panel& p : env.panels) {
+    out += PanelLabel(p) + "\n";
+    for (int index : p.cells) {
+      if (index < 0) continue;
+      const CellStats& c = env.cells[static_cast<size_t>(index)];
+      char buf[512];
+      if (c.n == 0) {
+        std::snprintf(buf, sizeof(buf), "  v_n %.2f, v_t %.2f m/s: not run yet\n",
+                      c.normal_velocity, c.tangential_velocity);
+      } else {
+        const std::string failures = Failures(c);
+        std::snprintf(buf, sizeof(buf),
+                      "  v_n %.2f, v_t %.2f m/s: %u/%u perch = %.3f (95%% Wilson %.3f-%.3f)%s%s\n",
+                      c.normal_velocity, c.tangential_velocity, c.k, c.n, c.p_hat, c.wilson_lo,
+                      c.wilson_hi, failures.empty() ? "" : "; ", failures.c_str());
+      }
+      out += buf;
+    }
+  }
+  return out;
+}
+
+// Larger sweeps: one row per panel.
+std::string PanelTable(const Envelope& env) {
+  const std::vector<PanelSummary> rows = Summarise(env);
+  size_t width = 5;
+  for (const auto& s : rows) width = std::max(width, s.label.size());
+  const int w = static_cast<int>(width);
+  char buf[768];
+  std::snprintf(buf, sizeof(buf), "%-*s  %6s  %6s  %9s  %12s  %-20s  %s\n", w, "panel", "cells",
+                "perch", "uncertain", "area (m/s)^2", "perches at v_t", "failing cells by mode");
+  std::string out = buf;
+  bool single_valued = false;
+  for (const PanelSummary& s : rows) {
+    std::string range = "none";
+    if (std::isfinite(s.min_perch_vn)) {
+      char r[64];
+      std::snprintf(r, sizeof(r), "%.2f: v_n %.2f-%.2f", s.row_vt, s.min_perch_vn, s.max_perch_vn);
+      range = r;
+    }
+    std::string modes;
     for (sim::Outcome o : sim::kAllOutcomes) {
       const int n = s.failure_cells[sim::OutcomeIndex(o)];
       if (n == 0) continue;
-      out.append(" ").append(sim::OutcomeName(o)).append(" ").append(std::to_string(n));
-      any = true;
+      modes.append(modes.empty() ? "" : ", ")
+          .append(sim::OutcomeName(o))
+          .append(" ")
+          .append(std::to_string(n));
     }
-    out += any ? "\n" : " none\n";
+    if (!std::isfinite(s.success_area)) single_valued = true;
+    std::snprintf(buf, sizeof(buf), "%-*s  %6d  %6d  %9d  %12s  %-20s  %s\n", w, s.label.c_str(),
+                  s.cells, s.success_cells, s.uncertain_cells,
+                  std::isfinite(s.success_area) ? Fixed3(s.success_area).c_str() : "-",
+                  range.c_str(), modes.empty() ? "none" : modes.c_str());
+    out += buf;
   }
+  out +=
+      "perch: cells with p >= 0.5; uncertain: 95% interval contains 0.5; area: sum of p x cell "
+      "area; perches at v_t: the v_n range on the row closest to v_t = 0\n";
+  if (single_valued) out += "area -: a single-valued v_n or v_t axis has no area\n";
   return out;
+}
+
+}  // namespace
+
+std::string SummaryText(const Envelope& env) {
+  std::string out = "envelope " + env.sweep_name + (env.complete ? "" : " (incomplete)") + ", " +
+                    std::to_string(env.planned_per_cell) + " samples per cell\n";
+  return out + (env.cells.size() <= kListCellsUpTo ? CellLines(env) : PanelTable(env));
 }
 
 StatusOr<std::vector<PanelComparison>> Compare(const Envelope& base, const Envelope& next) {

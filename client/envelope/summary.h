@@ -25,7 +25,12 @@ struct PanelSummary {
 /// Label "config (surface deg, pitch deg)".
 std::string PanelLabel(const Panel& p);
 std::vector<PanelSummary> Summarise(const Envelope& env);
-/// Human-readable text of Summarise() (the output of `perch envelope DIR`).
+/// Sweeps of at most this many cells are summarised cell by cell.
+inline constexpr size_t kListCellsUpTo = 12;
+
+/// Human-readable summary (the output of `perch envelope DIR` and `perch run`): every
+/// cell's k/n with its 95% Wilson interval and failures for sweeps of up to kListCellsUpTo
+/// cells, otherwise a table of Summarise() with one row per panel.
 std::string SummaryText(const Envelope& env);
 
 struct PanelComparison {

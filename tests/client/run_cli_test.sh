@@ -74,8 +74,14 @@ PY
 [ "$fails" = 0 ] && ok "csv/json/svg/png outputs"
 
 "$perch" envelope "$tmp/ref" >"$tmp/summary.txt" || fail "perch envelope"
-grep -q "perches from v_n = " "$tmp/summary.txt" && grep -q "uncertain boundary cells" "$tmp/summary.txt" \
-  && ok "envelope summary" || { fail "summary"; cat "$tmp/summary.txt"; }
+grep -qE "^vertical \(90 deg, pitch 0 deg\) +108 +[0-9]+ +[0-9]+ +[0-9.]+  0.00: v_n [0-9.]+-[0-9.]+ +no_latch [0-9]+" "$tmp/summary.txt" \
+  && grep -q "uncertain: 95% interval contains 0.5" "$tmp/summary.txt" \
+  && ok "envelope summary: a table row per panel" || { fail "summary"; cat "$tmp/summary.txt"; }
+# A single-point sweep shows its answer: k/n and the interval.
+printf 'extends: %s/client/examples/microspine-trial.yaml\nsamples_per_cell: 200\n' "$src" >"$tmp/spine.yaml"
+"$perch" run "$tmp/spine.yaml" --out "$tmp/spine" --quiet >/dev/null && "$perch" envelope "$tmp/spine" >"$tmp/spine.txt"
+grep -qE "^  v_n 1.50, v_t 0.20 m/s: [0-9]+/200 perch = [01]\.[0-9]{3} \(95% Wilson 0\.[0-9]{3}-[01]\.[0-9]{3}\)" "$tmp/spine.txt" \
+  && ! grep -q "n/a" "$tmp/spine.txt" && ok "single-point summary: k/n with interval" || { fail "single-point summary"; cat "$tmp/spine.txt"; }
 
 # --- progress: a bar on a terminal, log lines otherwise ------------------------------------
 "$perch" run "$tmp/small.yaml" --out "$tmp/p" 2>"$tmp/plain.err" >/dev/null
