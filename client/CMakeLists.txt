@@ -40,6 +40,8 @@ add_library(perch_cli_lib STATIC
   cli/params_command.cc
   cli/progress.cc
   cli/run_command.cc
+  cli/run_state.cc
+  cli/samples_csv.cc
   cli/service_commands.cc
   cli/simulate_command.cc
   cli/trace_csv.cc

@@ -48,6 +48,9 @@ set_tests_properties(calibration_study_test PROPERTIES
 add_test(NAME params_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/params_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})
+add_test(NAME run_outputs_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_outputs_cli_test.sh $<TARGET_FILE:perch>
+                 ${CMAKE_SOURCE_DIR})
 add_test(NAME run_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})

@@ -31,13 +31,14 @@ struct EnvelopeOptions {
   std::string out;     // for a sweep id: where to write the envelope files
   std::string measured;
   bool json = false;
+  bool force = false;
   ServiceFlags flags;
 };
 
 int RunEnvelope(const EnvelopeOptions& o) {
   if (!IsDirectory(o.source)) {
     // Not a directory: a sweep id of the distributed service.
-    return FetchEnvelope(o.flags, o.source, o.out, o.measured);
+    return FetchEnvelope(o.flags, o.source, o.out, o.measured, o.force);
   }
   envelope::Provenance prov;
   perch::v1::SweepSpec spec;
@@ -154,6 +155,8 @@ void AddEnvelopeCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("source", o->source, "output directory of `perch run`, or a sweep id")
       ->required();
   cmd->add_option("--out", o->out, "for a sweep id: output directory");
+  cmd->add_flag("--force", o->force,
+                "for a sweep id: overwrite an --out directory that holds something else");
   AddServiceFlags(cmd, &o->flags);
   cmd->add_option("--measured", o->measured,
                   "measured trials CSV: also draw envelope-measured.{svg,png} with k/n markers");

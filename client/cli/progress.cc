@@ -31,7 +31,7 @@ ProgressReporter::ProgressReporter(std::FILE* out, bool tty, double log_interval
     : out_(out), tty_(tty), log_interval_s_(log_interval_s) {}
 
 std::string ProgressReporter::Describe(const runner::Progress& p) {
-  const double rate = p.elapsed_s > 0 ? p.done / p.elapsed_s : 0;
+  const double rate = p.elapsed_s > 0 ? (p.done - p.resumed) / p.elapsed_s : 0;
   const double eta = rate > 0 ? (p.total - p.done) / rate : NAN;
   std::string s = Grouped(p.done) + "/" + Grouped(p.total) + " traj, " +
                   Grouped(static_cast<uint64_t>(rate)) + "/s, ETA " + Duration(eta) + ";";

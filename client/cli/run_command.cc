@@ -11,8 +11,11 @@
 #include <vector>
 
 #include "client/cli/progress.h"
+#include "client/cli/run_state.h"
+#include "client/cli/samples_csv.h"
 #include "client/envelope/build_envelope.h"
 #include "client/envelope/outputs.h"
+#include "client/envelope/summary.h"
 #include "client/sweep/sweep_loader.h"
 #include "client/trials/trials.h"
 #include "worker/runner/local_run.h"
@@ -32,8 +35,11 @@ void OnInterrupt(int) {
 struct RunOptions {
   std::string sweep_file;
   std::string out_dir;
+  std::string resume_dir;
   int threads = 0;
-  bool samples = false;
+  bool samples_csv = false;
+  bool samples_deprecated = false;  // --samples, the old spelling of --samples-csv
+  bool force = false;
   std::string measured_file;
   std::vector<std::string> sets;
   uint32_t cells_per_job = 1;
@@ -41,88 +47,72 @@ struct RunOptions {
   bool quiet = false;
 };
 
-// Per-sample rows (`--samples`), written in plan order so the file is deterministic.
-class SamplesCsv final : public runner::OrderedSampleWriter {
- public:
-  SamplesCsv(const std::string& path, const runner::SweepProgram& program)
-      : program_(program), file_(std::fopen(path.c_str(), "w")), path_(path) {
-    if (file_) {
-      std::fprintf(file_,
-                   "cell,sample,configuration,surface_angle_deg,pitch_deg,normal_velocity_m_s,"
-                   "tangential_velocity_m_s,outcome,latch_time_s,peak_rebound_force_n,"
-                   "limit_margin,restitution,message\n");
-    }
-  }
-  ~SamplesCsv() override {
-    if (file_) std::fclose(file_);
-  }
-  bool ok() const { return file_ != nullptr; }
-  const std::string& path() const { return path_; }
-  void WriteJob(const std::vector<Row>& rows) override {
-    for (const Row& r : rows) {
-      const auto& cell = program_.layout().cell(r.cell);
-      const auto& f = r.result.figures;
-      std::string msg = r.result.message;
-      for (char& ch : msg) {
-        if (ch == '"') ch = '\'';
-      }
-      std::fprintf(
-          file_, "%u,%u,%s,%.4f,%.6f,%.6f,%.6f,%s,%.7g,%.6g,%.6g,%.6g,\"%s\"\n", r.cell, r.sample,
-          program_.spec().configurations(static_cast<int>(cell.configuration)).name().c_str(),
-          r.scenario.surface_angle_deg, r.scenario.pitch_deg, r.scenario.normal_velocity,
-          r.scenario.tangential_velocity, std::string(sim::OutcomeName(r.result.outcome)).c_str(),
-          f.latch_time, f.peak_rebound_force, f.limit_margin, f.restitution, msg.c_str());
-    }
-  }
+int Fail(int code, const Status& st) {
+  std::fprintf(stderr, "perch run: %s\n", st.message().c_str());
+  return code;
+}
 
- private:
-  const runner::SweepProgram& program_;
-  std::FILE* file_;
-  std::string path_;
-};
+std::string Absolute(const std::string& path) {
+  if (path.empty() || path[0] == '/') return path;
+  char cwd[4096];
+  return ::getcwd(cwd, sizeof(cwd)) ? std::string(cwd) + "/" + path : path;
+}
 
-int RunSweep(const RunOptions& o) {
-  auto fail = [](int code, const Status& st) {
-    std::fprintf(stderr, "perch run: %s\n", st.message().c_str());
-    return code;
-  };
-  // Everything that can be wrong with the input is checked before any work starts.
-  StatusOr<perch::v1::SweepSpec> spec = LoadSweep(o.sweep_file, o.sets);
-  if (!spec.ok()) return fail(2, spec.status());
+// Runs `state.spec` (fresh, or continuing `state`'s done jobs) and writes DIR's outputs.
+int Execute(const RunOptions& o, const std::string& out_dir, RunState state) {
   std::vector<envelope::MeasuredPoint> measured;
-  if (!o.measured_file.empty()) {
-    auto trials = trials::ReadTrials(o.measured_file);
-    if (!trials.ok()) return fail(2, trials.status());
+  if (!state.measured.empty()) {
+    auto trials = trials::ReadTrials(state.measured);
+    if (!trials.ok()) return Fail(2, trials.status());
     measured = trials::Summarise(*trials);
   }
-  if (o.threads < 0) return fail(2, Status::InvalidArgument("--threads must be >= 1"));
-  auto program = runner::SweepProgram::Make(*spec);
-  if (!program.ok()) return fail(2, program.status());
-  if (Status st = envelope::MakeDirectories(o.out_dir); !st.ok()) return fail(2, st);
-
-  std::unique_ptr<SamplesCsv> samples;
-  if (o.samples) {
-    samples = std::make_unique<SamplesCsv>(o.out_dir + "/samples.csv", **program);
-    if (!samples->ok()) {
-      return fail(1, Status::IoError(samples->path() + ": cannot write"));
+  auto program = runner::SweepProgram::Make(state.spec);
+  if (!program.ok()) return Fail(2, program.status());
+  const runner::SweepLayout& layout = (*program)->layout();
+  const bool resuming = !state.done_jobs.empty();
+  if (resuming) {
+    const size_t jobs =
+        runner::PlanJobs(layout.num_cells(), layout.samples_per_cell(), state.job_size).size();
+    if (state.done_jobs.size() != jobs || state.done_cells.size() > layout.num_cells()) {
+      return Fail(2, Status::Corruption(RunStateDir(out_dir) +
+                                        "/state.json does not match its sweep; run it again "
+                                        "without --resume"));
     }
+    state.done_cells.resize(layout.num_cells());
+  }
+  if (Status st = envelope::MakeDirectories(out_dir); !st.ok()) return Fail(2, st);
+  if (!resuming) {
+    RemoveRunState(out_dir);
+    envelope::RemoveStaleOutputs(out_dir, /*keep_samples=*/false);
   }
 
-  const runner::SweepLayout& layout = (*program)->layout();
+  std::unique_ptr<SamplesCsv> samples;
+  if (state.samples_csv) {
+    auto opened = SamplesCsv::Open(out_dir + "/samples.csv", **program,
+                                   resuming ? static_cast<long>(state.samples_csv_bytes) : -1);
+    if (!opened.ok()) return Fail(1, opened.status());
+    samples = std::move(*opened);
+  }
+
+  const perch::v1::SweepSpec& spec = state.spec;
   const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   if (!o.quiet) {
     std::fprintf(stderr, "perch run: %s: %s cells x %u samples = %s trajectories on %d thread%s\n",
-                 spec->name().c_str(), Grouped(layout.num_cells()).c_str(),
+                 spec.name().c_str(), Grouped(layout.num_cells()).c_str(),
                  layout.samples_per_cell(), Grouped(layout.total_trajectories()).c_str(), threads,
                  threads == 1 ? "" : "s");
   }
   ProgressReporter reporter(stderr, isatty(STDERR_FILENO) != 0);
   runner::LocalRunOptions options;
   options.threads = threads;
-  options.job_size = {o.cells_per_job, o.samples_per_job};
+  options.job_size = state.job_size;
   options.stop = &g_stop;
   if (!o.quiet) options.on_progress = [&](const runner::Progress& p) { reporter.Update(p); };
   options.samples = samples.get();
+  if (resuming) {
+    options.done_jobs = &state.done_jobs;
+    options.done_cells = &state.done_cells;
+  }
   g_stop = false;
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
@@ -131,18 +121,95 @@ int RunSweep(const RunOptions& o) {
   std::signal(SIGTERM, SIG_DFL);
   if (!o.quiet) reporter.Finish(result.progress);
 
-  const envelope::Envelope env = envelope::BuildEnvelope(spec->name(), layout, result.cells);
-  const envelope::Provenance prov = envelope::MakeProvenance(*spec, env.complete);
-  if (Status st = envelope::WriteEnvelopeOutputs(o.out_dir, env, prov, *spec, measured); !st.ok()) {
-    return fail(1, st);
+  if (samples) {
+    state.samples_csv_bytes = samples->bytes();
+    if (Status st = samples->Close(); !st.ok()) return Fail(1, st);
   }
-  std::printf("%s: %s of %s trajectories in %.1f s (%s/s)%s\n", spec->name().c_str(),
+  const envelope::Envelope env = envelope::BuildEnvelope(spec.name(), layout, result.cells);
+  const envelope::Provenance prov = envelope::MakeProvenance(spec, env.complete);
+  if (Status st = envelope::WriteEnvelopeOutputs(out_dir, env, prov, spec, measured); !st.ok()) {
+    return Fail(1, st);
+  }
+  if (result.complete) {
+    RemoveRunState(out_dir);
+  } else {
+    state.done_jobs = result.done_jobs;
+    state.done_cells = result.done_cells;
+    if (Status st = WriteRunState(out_dir, state); !st.ok()) return Fail(1, st);
+  }
+  const uint64_t ran = result.done - result.progress.resumed;
+  std::printf("%s: %s of %s trajectories in %.1f s (%s/s)%s\n", spec.name().c_str(),
               Grouped(result.done).c_str(), Grouped(result.total).c_str(), result.seconds,
-              Grouped(static_cast<uint64_t>(result.done / std::max(result.seconds, 1e-9))).c_str(),
+              Grouped(static_cast<uint64_t>(ran / std::max(result.seconds, 1e-9))).c_str(),
               result.complete ? "" : " - interrupted, partial envelope written");
-  std::printf("envelope: %s/envelope.csv, envelope.json, envelope.svg, envelope.png%s\n",
-              o.out_dir.c_str(), samples ? ", samples.csv" : "");
+  std::printf(
+      "envelope: %s/envelope.csv, envelope.csv-metadata.json, envelope.json, "
+      "envelope.svg, envelope.png%s\n",
+      out_dir.c_str(), samples ? ", samples.csv" : "");
+  std::printf("%s", envelope::SummaryText(env).c_str());
+  if (!result.complete) {
+    std::printf("continue with: perch run --resume %s\n", out_dir.c_str());
+  }
   return result.complete ? 0 : 130;
+}
+
+int RunSweep(const RunOptions& o) {
+  if (o.threads < 0) return Fail(2, Status::InvalidArgument("--threads must be >= 1"));
+  if (o.samples_deprecated) {
+    std::fprintf(stderr,
+                 "perch run: warning: --samples is deprecated and will be removed in the next "
+                 "release; use --samples-csv (it writes samples.csv, one row per trajectory)\n");
+  }
+  if (!o.resume_dir.empty()) {
+    if (!o.sweep_file.empty() || !o.out_dir.empty() || !o.sets.empty() ||
+        !o.measured_file.empty() || o.samples_csv || o.samples_deprecated || o.force) {
+      return Fail(2, Status::InvalidArgument(
+                         "--resume DIR continues an interrupted run with its own sweep and "
+                         "settings: give only --threads or --quiet beside it"));
+    }
+    auto state = ReadRunState(o.resume_dir);
+    if (!state.ok()) {
+      envelope::Provenance prov;
+      if (state.status().code() == Status::Code::kNotFound &&
+          envelope::ReadEnvelopeJson(o.resume_dir + "/envelope.json", &prov).ok() &&
+          prov.complete) {
+        std::printf("%s: already complete, nothing to resume\n", o.resume_dir.c_str());
+        return 0;
+      }
+      return Fail(2, state.status());
+    }
+    return Execute(o, o.resume_dir, std::move(*state));
+  }
+  if (o.sweep_file.empty() || o.out_dir.empty()) {
+    return Fail(2, Status::InvalidArgument(
+                       "give a sweep file and --out DIR (or --resume DIR to continue an "
+                       "interrupted run)"));
+  }
+  // Everything that can be wrong with the input is checked before any work starts.
+  RunState state;
+  StatusOr<perch::v1::SweepSpec> spec = LoadSweep(o.sweep_file, o.sets);
+  if (!spec.ok()) return Fail(2, spec.status());
+  state.spec = std::move(*spec);
+  if (!o.measured_file.empty()) {
+    auto trials = trials::ReadTrials(o.measured_file);
+    if (!trials.ok()) return Fail(2, trials.status());
+    state.measured = Absolute(o.measured_file);
+  }
+  if (auto program = runner::SweepProgram::Make(state.spec); !program.ok()) {
+    return Fail(2, program.status());
+  }
+  if (Status st = envelope::CheckOutputDirectory(o.out_dir, state.spec, o.force); !st.ok()) {
+    return Fail(2, st);
+  }
+  if (HasRunState(o.out_dir)) {
+    std::fprintf(stderr,
+                 "perch run: note: %s held an interrupted run of this sweep; starting over "
+                 "(`perch run --resume %s` continues one instead)\n",
+                 o.out_dir.c_str(), o.out_dir.c_str());
+  }
+  state.job_size = {o.cells_per_job, o.samples_per_job};
+  state.samples_csv = o.samples_csv || o.samples_deprecated;
+  return Execute(o, o.out_dir, std::move(state));
 }
 
 }  // namespace
@@ -150,10 +217,18 @@ int RunSweep(const RunOptions& o) {
 void AddRunCommand(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<RunOptions>();
   CLI::App* cmd = app.add_subcommand("run", "Run a sweep in this process and write its envelope");
-  cmd->add_option("sweep", o->sweep_file, "sweep YAML (see client/examples/)")->required();
-  cmd->add_option("--out", o->out_dir, "output directory")->required();
+  cmd->add_option("sweep", o->sweep_file, "sweep YAML (see client/examples/)");
+  cmd->add_option("--out", o->out_dir,
+                  "output directory: new, empty, or an earlier output of the same sweep");
+  cmd->add_option("--resume", o->resume_dir,
+                  "continue the run interrupted in this output directory (same sweep, same "
+                  "result as an uninterrupted run)");
+  cmd->add_flag("--force", o->force, "overwrite an --out directory that holds something else");
   cmd->add_option("--threads", o->threads, "worker threads (default: all cores)");
-  cmd->add_flag("--samples", o->samples, "also write one row per trajectory to samples.csv");
+  cmd->add_flag("--samples-csv", o->samples_csv,
+                "also write samples.csv: one row per trajectory with its draws and outcome");
+  cmd->add_flag("--samples", o->samples_deprecated, "deprecated spelling of --samples-csv")
+      ->group("");  // hidden; kept for one release
   cmd->add_option("--measured", o->measured_file, "measured trials CSV to overlay (k/n markers)");
   cmd->add_option("--set", o->sets, "override a model parameter in every configuration");
   cmd->add_option("--cells-per-job", o->cells_per_job, "cells per job (scheduling only)")

@@ -299,7 +299,7 @@ StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& fl
 }
 
 int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const std::string& out,
-                  const std::string& measured_file) {
+                  const std::string& measured_file, bool force) {
   std::vector<envelope::MeasuredPoint> measured;
   if (!measured_file.empty()) {
     auto trials = trials::ReadTrials(measured_file);
@@ -317,6 +317,10 @@ int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const 
   if (!layout.ok()) return Fail("envelope", layout.status(), 1);
   const envelope::Envelope env = envelope::BuildEnvelope(spec.name(), *layout, cells);
   if (!out.empty()) {
+    if (Status st = envelope::CheckOutputDirectory(out, spec, force); !st.ok()) {
+      return Fail("envelope", st, 2);
+    }
+    envelope::RemoveStaleOutputs(out, /*keep_samples=*/false);
     const envelope::Provenance prov = envelope::MakeProvenance(spec, env.complete);
     if (Status st = envelope::WriteEnvelopeOutputs(out, env, prov, spec, measured); !st.ok()) {
       return Fail("envelope", st, 1);
@@ -324,8 +328,10 @@ int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const 
   }
   std::printf("%s", envelope::SummaryText(env).c_str());
   if (!out.empty()) {
-    std::printf("envelope: %s/envelope.csv, envelope.json, envelope.svg, envelope.png\n",
-                out.c_str());
+    std::printf(
+        "envelope: %s/envelope.csv, envelope.csv-metadata.json, envelope.json, envelope.svg, "
+        "envelope.png\n",
+        out.c_str());
   }
   return 0;
 }

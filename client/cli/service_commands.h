@@ -33,8 +33,9 @@ StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& fl
                                                           const perch::v1::SweepSpec& resolved);
 
 /// Fetches a sweep's envelope from the coordinator (partial while it runs) and, if `out`
-/// is not empty, writes the same files as `perch run`. Returns 0 / 1 / 2 like the CLI.
+/// is not empty, writes the same files as `perch run` (refusing a directory that holds
+/// something other than this sweep's envelope unless `force`). Returns 0 / 1 / 2 like the CLI.
 int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const std::string& out,
-                  const std::string& measured);
+                  const std::string& measured, bool force = false);
 
 }  // namespace perch::cli

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "build_info.h"
+#include "common/util/atomic_file.h"
 
 namespace perch::envelope {
 namespace {
@@ -28,23 +29,8 @@ nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlo
 
 double JsonNum(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : kNaN; }
 
-// Writes `text` to `path` atomically (temporary file, then rename), reporting errors by path.
 Status WriteFile(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) return Status::IoError(path + ": cannot write (" + std::strerror(errno) + ")");
-  const size_t written = std::fwrite(text.data(), 1, text.size(), f);
-  const bool ok = written == text.size() && std::fflush(f) == 0;
-  const int err = errno;
-  std::fclose(f);
-  if (!ok) {
-    std::remove(tmp.c_str());
-    return Status::IoError(path + ": write failed (" + std::strerror(err) + ")");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    return Status::IoError(path + ": cannot rename into place (" + std::strerror(errno) + ")");
-  }
-  return Status::Ok();
+  return WriteFileAtomically(path, text);
 }
 
 }  // namespace

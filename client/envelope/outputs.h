@@ -20,4 +20,15 @@ Status WriteEnvelopeOutputs(const std::string& dir, const Envelope& env, const P
 /// mkdir -p.
 Status MakeDirectories(const std::string& dir);
 
+/// Whether a command may write its envelope into `dir`: yes if it does not exist, is empty,
+/// or holds an earlier output of the same sweep (an envelope.json whose resolved sweep
+/// equals `resolved`); otherwise only with `force`. The refusal says what `dir` holds and
+/// how to go on (InvalidArgument: bad input, nothing written). `flag` names the option.
+Status CheckOutputDirectory(const std::string& dir, const perch::v1::SweepSpec& resolved,
+                            bool force, const std::string& flag = "--out");
+
+/// Removes what an earlier output left in `dir` that a new one would not replace
+/// (samples.csv unless `keep_samples`, envelope-measured.*, interrupted *.tmp / *.part).
+void RemoveStaleOutputs(const std::string& dir, bool keep_samples);
+
 }  // namespace perch::envelope

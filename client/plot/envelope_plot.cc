@@ -26,6 +26,8 @@
 #include <string>
 #include <vector>
 
+#include "common/util/atomic_file.h"
+
 namespace perch::plot {
 namespace {
 
@@ -699,8 +701,15 @@ bool EnvelopeDataToPixel(const Envelope& env, const PlotOptions& options, int pa
 
 Status WriteEnvelopePlots(const Envelope& env, const PlotOptions& options,
                           const std::string& svg_path, const std::string& png_path) {
-  if (!svg_path.empty()) PERCH_RETURN_IF_ERROR(WriteSvg(env, options, svg_path));
-  if (!png_path.empty()) PERCH_RETURN_IF_ERROR(WritePng(env, options, png_path));
+  // Drawn into PATH.tmp and renamed: a reader never sees a half-drawn figure.
+  if (!svg_path.empty()) {
+    PERCH_RETURN_IF_ERROR(WriteSvg(env, options, svg_path + ".tmp"));
+    PERCH_RETURN_IF_ERROR(RenameIntoPlace(svg_path + ".tmp", svg_path));
+  }
+  if (!png_path.empty()) {
+    PERCH_RETURN_IF_ERROR(WritePng(env, options, png_path + ".tmp"));
+    PERCH_RETURN_IF_ERROR(RenameIntoPlace(png_path + ".tmp", png_path));
+  }
   return Status::Ok();
 }
 

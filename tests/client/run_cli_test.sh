@@ -92,8 +92,8 @@ grep -q $'\r.*\[########################\] 100% 864/864 traj' "$tmp/tty.out" \
   && ok "progress bar on a terminal" || { fail "tty progress"; cat -v "$tmp/tty.out" | head -5; }
 
 # --- per-sample rows, deterministic --------------------------------------------------------
-"$perch" run "$tmp/small.yaml" --out "$tmp/s1" --threads 1 --samples --quiet >/dev/null
-"$perch" run "$tmp/small.yaml" --out "$tmp/s2" --threads 2 --samples --cells-per-job 7 --quiet >/dev/null
+"$perch" run "$tmp/small.yaml" --out "$tmp/s1" --threads 1 --samples-csv --quiet >/dev/null
+"$perch" run "$tmp/small.yaml" --out "$tmp/s2" --threads 2 --samples-csv --cells-per-job 7 --quiet >/dev/null
 rows=$(($(wc -l <"$tmp/s1/samples.csv") - 1))
 [ "$rows" = $((108 * 8)) ] && cmp -s "$tmp/s1/samples.csv" "$tmp/s2/samples.csv" \
   && ok "samples.csv: $rows rows, identical for 1 and 2 threads" || fail "samples.csv ($rows rows)"

@@ -68,7 +68,7 @@ def main():
             f.write(f"normal_velocity: {{min: {args.vn_min}, max: {args.vn_max}, count: {count}}}\n")
             f.write(f"tangential_velocity: {{values: [{', '.join(str(v) for v in VTS)}]}}\n")
         subprocess.run([os.path.join(args.bin, "perch"), "run", sweep, "--out",
-                        os.path.join(tmp, "out"), "--samples", "--quiet", "--threads", "2"],
+                        os.path.join(tmp, "out"), "--samples-csv", "--quiet", "--threads", "2"],
                        check=True)
         perch = {}
         with open(os.path.join(tmp, "out", "samples.csv")) as f:

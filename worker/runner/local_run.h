@@ -25,6 +25,7 @@ struct Progress {
   uint64_t total = 0;
   uint64_t by_outcome[sim::kNumOutcomes] = {};
   double elapsed_s = 0;
+  uint64_t resumed = 0;  // of `done`, what an earlier, interrupted run did (not in the rate)
 };
 
 /// Per-sample output in a deterministic order: rows of each job, jobs in plan order.
@@ -47,6 +48,11 @@ struct LocalRunOptions {
   std::function<void(const Progress&)> on_progress;  // called about every progress_interval_s
   double progress_interval_s = 0.2;
   OrderedSampleWriter* samples = nullptr;
+  /// Resuming (`perch run --resume`): jobs of the plan already done (1 per job; their
+  /// per-sample rows, if any, already written) and the exact per-cell aggregates of
+  /// exactly those jobs. Both null for a fresh run.
+  const std::vector<uint8_t>* done_jobs = nullptr;
+  const std::vector<CellAggregate>* done_cells = nullptr;
 };
 
 struct LocalRunResult {
@@ -56,6 +62,11 @@ struct LocalRunResult {
   bool complete = false;  // every planned trajectory ran
   double seconds = 0;
   Progress progress;
+  /// What a later run may resume from: per planned job, 1 if all its trajectories ran (and,
+  /// with per-sample output, its rows were written, which happens in plan order), and the
+  /// aggregates of exactly those jobs. `cells` also counts the stopped jobs' partial work.
+  std::vector<uint8_t> done_jobs;
+  std::vector<CellAggregate> done_cells;
 };
 
 LocalRunResult RunLocally(std::shared_ptr<const SweepProgram> program,

@@ -1,0 +1,37 @@
+// What `perch run --resume DIR` continues from: DIR/.perch-run/, written when a run is
+// interrupted (Ctrl-C, SIGTERM) and removed when a run completes. It holds the resolved
+// sweep (sweep.binpb, deterministic Protobuf), the job size, which jobs of the plan are
+// done and the exact per-cell aggregates of exactly those jobs (state.json, format
+// perch.run-state.v1), so the resumed run ends with the same bits as an uninterrupted one.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/util/status.h"
+#include "perch/v1/sweep.pb.h"
+#include "worker/runner/aggregate.h"
+#include "worker/runner/planner.h"
+
+namespace perch::cli {
+
+struct RunState {
+  perch::v1::SweepSpec spec;  // resolved
+  runner::JobSize job_size;
+  bool samples_csv = false;
+  int64_t samples_csv_bytes = 0;  // of samples.csv, up to the last job written
+  std::string measured;           // absolute path of --measured, or empty
+  std::vector<uint8_t> done_jobs;
+  std::vector<runner::CellAggregate> done_cells;
+};
+
+/// DIR/.perch-run
+std::string RunStateDir(const std::string& out_dir);
+bool HasRunState(const std::string& out_dir);
+Status WriteRunState(const std::string& out_dir, const RunState& state);
+StatusOr<RunState> ReadRunState(const std::string& out_dir);
+/// Removes DIR/.perch-run (no error if absent).
+void RemoveRunState(const std::string& out_dir);
+
+}  // namespace perch::cli
