@@ -47,11 +47,28 @@ std::string Where(const std::string& file, const YAML::Node& node) {
   return out.str();
 }
 
-// Resolves `spec`; `root` (may be undefined) is the YAML it came from, for line numbers.
+// One file of a chain of `extends`: its name and YAML (for line numbers).
+struct Layer {
+  std::string file;
+  YAML::Node root;
+};
+
+// The top-level key of a field path: "normal_velocity" of "normal_velocity.values[0]".
+std::string TopKey(const std::string& path) { return path.substr(0, path.find_first_of(".[")); }
+
+// Resolves `spec`; `layers` (base first, may be empty) are the files it came from: an issue
+// is reported at the file and line that set the key it is about.
 StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::string& base_dir,
                                        const std::vector<std::string>& extra_sets,
-                                       const std::string& source, const YAML::Node& root) {
-  auto at = [&](const std::string& path) { return Where(source, NodeAt(root, path)); };
+                                       const std::string& source,
+                                       const std::vector<Layer>& layers) {
+  auto at = [&](const std::string& path) {
+    const std::string key = TopKey(path);
+    for (auto it = layers.rbegin(); it != layers.rend(); ++it) {
+      if (it->root.IsMap() && it->root[key]) return Where(it->file, NodeAt(it->root, path));
+    }
+    return Where(source, layers.empty() ? YAML::Node() : NodeAt(layers.back().root, path));
+  };
   if (auto issue = runner::CheckSweep(spec, /*resolved=*/false)) {
     return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
   }
@@ -59,8 +76,16 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
   perch::v1::Model base = model::PaperModel();
   const config::MergeOptions options = ModelMergeOptions();
   if (!spec.model_file().empty()) {
+    // Relative to the file that names it (a base file's model_file to the base file).
+    std::string dir = base_dir;
+    for (auto it = layers.rbegin(); it != layers.rend(); ++it) {
+      if (it->root.IsMap() && it->root["model_file"]) {
+        dir = DirectoryOf(it->file);
+        break;
+      }
+    }
     const std::string file =
-        spec.model_file()[0] == '/' ? spec.model_file() : base_dir + "/" + spec.model_file();
+        spec.model_file()[0] == '/' ? spec.model_file() : dir + "/" + spec.model_file();
     PERCH_RETURN_IF_ERROR(
         config::MergeYamlFile(file, &base, options).WithContext(at("model_file") + ": model_file"));
   }
@@ -107,15 +132,17 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
 StatusOr<perch::v1::SweepSpec> ResolveSweep(perch::v1::SweepSpec spec, const std::string& base_dir,
                                             const std::vector<std::string>& extra_sets,
                                             const std::string& source) {
-  return Resolve(std::move(spec), base_dir, extra_sets, source, YAML::Node());
+  return Resolve(std::move(spec), base_dir, extra_sets, source, {});
 }
 
 namespace {
 
-// Reads `path` into `spec`, first reading the sweep it `extends` (depth-limited). `root`
-// receives this file's YAML for line numbers; model files resolve relative to `dir`.
+// Reads `path` into `spec`, first reading the sweep it `extends` (depth-limited). `layers`
+// receives the files' YAML, base first; model files resolve relative to `dir`. A key this
+// file gives overrides the base's; an axis (normal_velocity, tangential_velocity, pitch,
+// surface_angle) given here replaces the base's axis whole, so a range can become a list.
 Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* spec,
-                     YAML::Node* root, std::string* dir) {
+                     std::vector<Layer>* layers, std::string* dir) {
   if (depth > 8) return Status::InvalidArgument(path + ": 'extends' nests more than 8 deep");
   std::ifstream in(path);
   if (!in) return Status::NotFound(path + ": cannot open the sweep file (check the path)");
@@ -134,14 +161,21 @@ Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* s
       return Status::InvalidArgument(Where(path, ext) + ": extends must be a file name");
     }
     const std::string base = RelativeToFile(path, ext.Scalar());
-    YAML::Node base_root;
     std::string base_dir;
-    PERCH_RETURN_IF_ERROR(ReadSweepFile(base, depth + 1, spec, &base_root, &base_dir)
+    PERCH_RETURN_IF_ERROR(ReadSweepFile(base, depth + 1, spec, layers, &base_dir)
                               .WithContext(Where(path, ext) + ": extends"));
+    const auto* type = spec->GetDescriptor();
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      if (!it->first.IsScalar()) continue;
+      const auto* field = type->FindFieldByName(it->first.Scalar());
+      if (field && field->message_type() == perch::v1::Axis::descriptor()) {
+        spec->GetReflection()->ClearField(spec, field);
+      }
+    }
   }
   PERCH_RETURN_IF_ERROR(config::MergeYaml(node, spec, path));
   spec->clear_extends();
-  *root = node;
+  layers->push_back({path, node});
   *dir = DirectoryOf(path);
   return Status::Ok();
 }
@@ -151,10 +185,10 @@ Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* s
 StatusOr<perch::v1::SweepSpec> LoadSweep(const std::string& path,
                                          const std::vector<std::string>& extra_sets) {
   perch::v1::SweepSpec spec;
-  YAML::Node root;
+  std::vector<Layer> layers;
   std::string dir;
-  PERCH_RETURN_IF_ERROR(ReadSweepFile(path, 0, &spec, &root, &dir));
-  return Resolve(std::move(spec), dir, extra_sets, path, root);
+  PERCH_RETURN_IF_ERROR(ReadSweepFile(path, 0, &spec, &layers, &dir));
+  return Resolve(std::move(spec), dir, extra_sets, path, layers);
 }
 
 }  // namespace perch::cli

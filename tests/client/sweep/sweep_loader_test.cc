@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <string>
 
@@ -87,6 +88,52 @@ TEST(SweepLoaderTest, ModelFileIsRelativeToTheSweepAndExtendsInherits) {
   EXPECT_DOUBLE_EQ(m.rebound().stiffness(), 60);  // the base's model file
   EXPECT_FALSE(m.foam().enabled());               // the child's override
   EXPECT_EQ(spec->uncertainty_size(), 1);
+}
+
+TEST(SweepLoaderTest, ExtendsReplacesAWholeAxis) {
+  // The base sweeps v_n as a range; the child asks for one value (a list): the child's
+  // axis replaces the base's instead of being merged into it.
+  Write("range-base.yaml", kGood);
+  auto spec = LoadSweep(Write("one-value.yaml",
+                              "extends: range-base.yaml\nnormal_velocity: {values: [1.4]}\n"
+                              "tangential_velocity: {min: 0, max: 0.6, count: 3}\n"));
+  ASSERT_TRUE(spec.ok()) << spec.status().message();
+  EXPECT_FALSE(spec->normal_velocity().has_min());
+  EXPECT_EQ(spec->normal_velocity().count(), 0);
+  ASSERT_EQ(spec->normal_velocity().values_size(), 1);
+  EXPECT_DOUBLE_EQ(spec->normal_velocity().values(0), 1.4);
+  EXPECT_EQ(spec->tangential_velocity().values_size(), 0);  // list -> range works too
+  EXPECT_EQ(spec->tangential_velocity().count(), 3);
+  EXPECT_EQ(spec->samples_per_cell(), 4);  // everything else still inherited
+  // Other messages still merge key by key: the child changes one scatter value only.
+  Write("scatter-base.yaml", std::string(kGood) + "scatter: {normal_velocity: 0.05, pitch: 2}\n");
+  auto merged =
+      LoadSweep(Write("scatter.yaml", "extends: scatter-base.yaml\nscatter: {pitch: 3}\n"));
+  ASSERT_TRUE(merged.ok()) << merged.status().message();
+  EXPECT_DOUBLE_EQ(merged->scatter().normal_velocity(), 0.05);
+  EXPECT_DOUBLE_EQ(merged->scatter().pitch(), 3);
+}
+
+TEST(SweepLoaderTest, ErrorsNameTheFileThatSetTheKey) {
+  // A rule broken by what the base file set is reported at the base file's line, not at
+  // the child's.
+  const std::string base = Write(
+      "bad-base.yaml",
+      "samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\n"
+      "uncertainty:\n  - {parameter: foam.normal_damping, kind: uniform, lower: 3, upper: 1}\n");
+  auto spec = LoadSweep(Write("bad-child.yaml", "extends: bad-base.yaml\nname: child\n"));
+  ASSERT_FALSE(spec.ok());
+  EXPECT_NE(spec.status().message().find(
+                base + ":4:5: uncertainty[0]: a uniform distribution needs lower < upper"),
+            std::string::npos)
+      << spec.status().message();
+  // A base's model_file is relative to the base, wherever the child is.
+  std::system(("mkdir -p " + testing::TempDir() + "/designs").c_str());
+  Write("designs/gear.yaml", "rebound:\n  stiffness: 61\n");
+  Write("designs/base.yaml", std::string(kGood) + "model_file: gear.yaml\n");
+  auto child = LoadSweep(Write("elsewhere.yaml", "extends: designs/base.yaml\n"));
+  ASSERT_TRUE(child.ok()) << child.status().message();
+  EXPECT_DOUBLE_EQ(child->configurations(0).resolved_model().rebound().stiffness(), 61);
 }
 
 TEST(SweepLoaderTest, ShippedExamplesLoad) {
