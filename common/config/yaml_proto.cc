@@ -202,20 +202,39 @@ class Merger {
       PERCH_RETURN_IF_ERROR(options_.resolve_preset(value.Scalar(), msg)
                                 .WithContext(Where(source_, value) + ": " + Join(path, "preset")));
     }
+    // Every key is tried: a file's errors are reported together, not one per attempt.
     for (auto it = node.begin(); it != node.end(); ++it) {
       const YAML::Node& key = it->first;
       if (!key.IsScalar()) {
-        return Status::InvalidArgument(Where(source_, key) + ": keys must be plain names");
+        Collect(Status::InvalidArgument(Where(source_, key) + ": keys must be plain names"));
+        continue;
       }
       const FieldDescriptor* field = FindField(type, key.Scalar());
-      if (field == nullptr) return UnknownKey(Where(source_, key), key.Scalar(), path, type);
+      if (field == nullptr) {
+        Collect(UnknownKey(Where(source_, key), key.Scalar(), path, type));
+        continue;
+      }
       if (field->name() == "preset" && field->type() == FieldDescriptor::TYPE_STRING) {
         msg->GetReflection()->SetString(msg, field, it->second.Scalar());
         continue;
       }
-      PERCH_RETURN_IF_ERROR(MergeField(it->second, msg, field, Join(path, field->name())));
+      Collect(MergeField(it->second, msg, field, Join(path, field->name())));
     }
     return Status::Ok();
+  }
+
+  /// Keeps a failed status for Result().
+  void Collect(const Status& st) {
+    if (!st.ok()) errors_.push_back(st.message());
+  }
+
+  /// Ok, or every error collected, one per line, in file order.
+  Status Result() const {
+    if (errors_.empty()) return Status::Ok();
+    std::string text;
+    for (const std::string& e : errors_) text += (text.empty() ? "" : "\n") + e;
+    if (errors_.size() > 1) text += "\n(" + std::to_string(errors_.size()) + " errors)";
+    return Status::InvalidArgument(text);
   }
 
   Status MergeField(const YAML::Node& value, Message* msg, const FieldDescriptor* field,
@@ -234,9 +253,9 @@ class Merger {
       for (size_t i = 0; i < value.size(); ++i) {
         const std::string item_path = path + "[" + std::to_string(i) + "]";
         if (field->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
-          PERCH_RETURN_IF_ERROR(MergeMessage(value[i], refl->AddMessage(msg, field), item_path));
+          Collect(MergeMessage(value[i], refl->AddMessage(msg, field), item_path));
         } else {
-          PERCH_RETURN_IF_ERROR(SetScalar(value[i], msg, field, item_path, /*repeated=*/true));
+          Collect(SetScalar(value[i], msg, field, item_path, /*repeated=*/true));
         }
       }
       return Status::Ok();
@@ -340,6 +359,7 @@ class Merger {
  private:
   std::string_view source_;
   const MergeOptions& options_;
+  std::vector<std::string> errors_;
 };
 
 // Shortest text that reads back as the same double.
@@ -502,7 +522,8 @@ FieldRange RangeOf(const FieldDescriptor* field) {
 Status MergeYaml(const YAML::Node& node, Message* msg, std::string_view source,
                  const MergeOptions& options) {
   Merger merger(source, options);
-  return merger.MergeMessage(node, msg, "");
+  merger.Collect(merger.MergeMessage(node, msg, ""));
+  return merger.Result();
 }
 
 Status MergeYamlFile(const std::string& path, Message* msg, const MergeOptions& options) {

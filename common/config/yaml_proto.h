@@ -34,6 +34,8 @@ struct MergeOptions {
 };
 
 /// Merges YAML `node` (a mapping) into `msg`. `source` is the file name used in messages.
+/// Every key is tried: all of the problems found are reported in one status, one
+/// "file:line:col: ..." line each (then "(N errors)" when there are several).
 Status MergeYaml(const YAML::Node& node, google::protobuf::Message* msg, std::string_view source,
                  const MergeOptions& options = {});
 

@@ -40,8 +40,23 @@ rows=$(grep -c '^0\.0[0-9][0-9]000,' "$tmp/trace.csv")
 
 # Bad input: exit 2 and a message naming the problem.
 check away 2 'must point towards the surface' -- "$perch" simulate --vn -1
-check nan 2 'not a finite number|must point towards' -- "$perch" simulate --vn nan
-check nan_vt 2 'tangential_velocity is not a finite number' -- "$perch" simulate --vn 1 --vt nan
+check nan 2 "^--vn: 'nan' is not a number; give normal touchdown velocity towards the surface, m/s" -- "$perch" simulate --vn nan
+check nan_vt 2 "^--vt: 'nan' is not a number; give tangential touchdown velocity, m/s" -- "$perch" simulate --vn 1 --vt nan
+# CLI11's bare "Could not convert" replaced by the option, what it is and its unit.
+check vn_text 2 "^--vn: 'abc' is not a number; give normal touchdown velocity towards the surface, m/s" -- "$perch" simulate --vn abc
+check pitch_text 2 "^--pitch: '5deg' is not a number; give body misalignment to the surface, deg" -- "$perch" simulate --vn 1 --pitch 5deg
+check threads_text 2 "^--threads: '1.5' is not a whole number; give worker threads" -- "$perch" run x.yaml --out /nonexistent --threads 1.5
+! grep -q "Could not convert" "$tmp/err" || { echo "FAIL: CLI11's message still shown"; fails=$((fails+1)); }
+# A model file's errors all at once, each with its line.
+printf 'foam:
+  stifness: 90
+  normal_damping: fast
+body:
+  mass: -1
+' >"$tmp/bad-model.yaml"
+check all_errors 2 "\(3 errors\)" -- "$perch" simulate --vn 1 --model "$tmp/bad-model.yaml"
+grep -q "bad-model.yaml:2:3: unknown key 'stifness'" "$tmp/err" && grep -q "bad-model.yaml:3:19: foam.normal_damping = 'fast'" "$tmp/err" \
+  && grep -q "bad-model.yaml:5:9: body.mass = -1 is outside" "$tmp/err" || { echo "FAIL all_errors: lines"; cat "$tmp/err"; fails=$((fails+1)); }
 check mass 2 'body.mass = -0.1 is outside its physical range' -- "$perch" simulate --vn 1 --set body.mass=-0.1
 check unknown_set 2 "unknown key 'stifness' in 'foam'; did you mean 'stiffness'" -- "$perch" simulate --vn 1 --set foam.stifness=3
 check surface 2 "give vertical, inverted" -- "$perch" simulate --vn 1 --surface sideways

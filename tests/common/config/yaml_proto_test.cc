@@ -38,6 +38,29 @@ TEST(YamlProtoTest, UnknownKeyNamesFileLineAndSuggestsFix) {
   EXPECT_DOUBLE_EQ(m.foam().stiffness(), 85.0);  // nothing half-applied for that key
 }
 
+TEST(YamlProtoTest, ReportsAllOfAFilesErrorsAtOnce) {
+  Model m = model::PaperModel();
+  const Status st = Merge(
+      "foam:\n  stifness: 90\n  normal_damping: fast\nbody:\n  mass: -1\n  inertia: 2e-4\n"
+      "effects:\n  pad_slip: {enabled: maybe}\n",
+      &m);
+  ASSERT_FALSE(st.ok());
+  const std::string& text = st.message();
+  const size_t a = text.find("model.yaml:2:3: unknown key 'stifness'");
+  const size_t b =
+      text.find("model.yaml:3:19: foam.normal_damping = 'fast' is not a finite number");
+  const size_t c = text.find("model.yaml:5:9: body.mass = -1 is outside its physical range");
+  const size_t d =
+      text.find("model.yaml:8:23: effects.pad_slip.enabled = 'maybe' is not true or false");
+  ASSERT_NE(a, std::string::npos) << text;
+  ASSERT_NE(b, std::string::npos) << text;
+  ASSERT_NE(c, std::string::npos) << text;
+  ASSERT_NE(d, std::string::npos) << text;
+  EXPECT_TRUE(a < b && b < c && c < d) << text;  // in file order, one line each
+  EXPECT_NE(text.find("\n(4 errors)"), std::string::npos) << text;
+  EXPECT_DOUBLE_EQ(m.body().inertia(), 2e-4);  // the good keys around them were still read
+}
+
 TEST(YamlProtoTest, OutOfRangeNamesPathRangeAndUnit) {
   Model m = model::PaperModel();
   const Status st = Merge("body:\n  mass: -0.1\n", &m);
