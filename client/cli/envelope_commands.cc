@@ -15,6 +15,7 @@
 #include "client/envelope/summary.h"
 #include "client/plot/envelope_plot.h"
 #include "client/trials/trials.h"
+#include "common/util/atomic_file.h"
 
 namespace perch::cli {
 namespace {
@@ -121,7 +122,18 @@ int RunCompare(const CompareOptions& o) {
     std::fprintf(stderr, "perch compare: %s\n", st.message().c_str());
     return 1;
   }
+  auto points = [](const std::vector<envelope::CellChange>& cells) {
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& c : cells) {
+      list.push_back({{"normal_velocity_m_s", c.normal_velocity},
+                      {"tangential_velocity_m_s", c.tangential_velocity},
+                      {"base_p_hat", Num(c.base_p_hat)},
+                      {"new_p_hat", Num(c.new_p_hat)}});
+    }
+    return list;
+  };
   nlohmann::json j;
+  j["format"] = "perch.compare.v2";
   j["base"] = base->sweep_name;
   j["new"] = next->sweep_name;
   j["panels"] = nlohmann::json::array();
@@ -134,11 +146,19 @@ int RunCompare(const CompareOptions& o) {
                            {"base_min_perch_vn", Num(r.base_min_vn)},
                            {"new_min_perch_vn", Num(r.new_min_vn)},
                            {"base_max_perch_vn", Num(r.base_max_vn)},
-                           {"new_max_perch_vn", Num(r.new_max_vn)}});
+                           {"new_max_perch_vn", Num(r.new_max_vn)},
+                           {"gained", points(r.gained_cells)},
+                           {"lost", points(r.lost_cells)}});
   }
-  std::ofstream(o.out + "/compare.json") << j.dump(2) << "\n";
   const std::string text = envelope::ComparisonText(*rows);
-  std::ofstream(o.out + "/compare.txt") << text;
+  for (const auto& [name, content] :
+       {std::pair<std::string, std::string>{"compare.json", j.dump(2) + "\n"},
+        {"compare.txt", text}}) {
+    if (Status st = WriteFileAtomically(o.out + "/" + name, content); !st.ok()) {
+      std::fprintf(stderr, "perch compare: %s\n", st.message().c_str());
+      return 1;
+    }
+  }
   std::printf("%s: %s vs base %s\n%s", o.out.c_str(), next->sweep_name.c_str(),
               base->sweep_name.c_str(), text.c_str());
   return 0;

@@ -212,10 +212,14 @@ StatusOr<std::vector<PanelComparison>> Compare(const Envelope& base, const Envel
     r.label = PanelLabel(np);
     for (size_t k = 0; k < np.cells.size(); ++k) {
       if (np.cells[k] < 0 || bp.cells[k] < 0) continue;
-      const bool now = Perches(next.cells[static_cast<size_t>(np.cells[k])]);
-      const bool before = Perches(base.cells[static_cast<size_t>(bp.cells[k])]);
-      r.gained += now && !before;
-      r.lost += before && !now;
+      const CellStats& n = next.cells[static_cast<size_t>(np.cells[k])];
+      const CellStats& b = base.cells[static_cast<size_t>(bp.cells[k])];
+      const bool now = Perches(n), before = Perches(b);
+      if (now == before) continue;
+      const CellChange change{n.normal_velocity, n.tangential_velocity, b.p_hat, n.p_hat};
+      (now ? r.gained_cells : r.lost_cells).push_back(change);
+      r.gained += now;
+      r.lost += before;
     }
     const PanelSummary& bs = base_summary[static_cast<size_t>(match)];
     const PanelSummary& ns = next_summary[pn];

@@ -33,10 +33,18 @@ inline constexpr size_t kListCellsUpTo = 12;
 /// cells, otherwise a table of Summarise() with one row per panel.
 std::string SummaryText(const Envelope& env);
 
+/// A cell that changed sides of p = 0.5 between two envelopes.
+struct CellChange {
+  double normal_velocity = 0;  // m/s, the cell's commanded values
+  double tangential_velocity = 0;
+  double base_p_hat = kNaN, new_p_hat = kNaN;
+};
+
 struct PanelComparison {
   std::string label;
   int gained = 0;  // cells with p_hat >= 0.5 in the new envelope but not the base
   int lost = 0;
+  std::vector<CellChange> gained_cells, lost_cells;  // in cell order (v_t, then v_n)
   double base_area = 0, new_area = 0;
   double base_min_vn = kNaN, new_min_vn = kNaN;  // at v_t closest to 0
   double base_max_vn = kNaN, new_max_vn = kNaN;

@@ -195,6 +195,23 @@ soft = panel("fig11-soft-rebound-no-foam-damping")
 assert soft["new_min_perch_vn"] < soft["base_min_perch_vn"]
 two = panel("fig11-2x-normal-damping")
 assert two["new_max_perch_vn"] > two["base_max_perch_vn"]
+# compare.json lists the points gained and lost; checked against the two envelope.csv files.
+import csv
+def perching(path):
+    return {(round(float(r["normal_velocity_m_s"]), 6), round(float(r["tangential_velocity_m_s"]), 6)): float(r["p_hat"]) >= 0.5
+            for r in csv.DictReader(open(path))}
+for v in ["fig11-2x-normal-damping", "fig11-soft-rebound-no-foam-damping"]:
+    j = json.load(open(f"{d}/cmp-{v}/compare.json"))
+    assert j["format"] == "perch.compare.v2"
+    p = j["panels"][0]
+    before, after = perching(f"{d}/ref/envelope.csv"), perching(f"{d}/{v}/envelope.csv")
+    gained = {k for k in after if after[k] and not before[k]}
+    lost = {k for k in after if before[k] and not after[k]}
+    key = lambda q: (round(q["normal_velocity_m_s"], 6), round(q["tangential_velocity_m_s"], 6))
+    assert {key(q) for q in p["gained"]} == gained and len(p["gained"]) == p["cells_gained"] > 0, v
+    assert {key(q) for q in p["lost"]} == lost and len(p["lost"]) == p["cells_lost"], v
+    assert all(q["new_p_hat"] >= 0.5 > q["base_p_hat"] for q in p["gained"]), v
+    assert all(q["base_p_hat"] >= 0.5 > q["new_p_hat"] for q in p["lost"]), v
 PY
 for v in fig11-2x-normal-damping; do [ -s "$tmp/cmp-$v/compare.png" ] || fail "compare.png"; done
 
