@@ -36,6 +36,7 @@ target_link_libraries(perch_calibration PUBLIC perch_sim perch_runner perch_enve
 add_library(perch_cli_lib STATIC
   cli/calibration_commands.cc
   cli/envelope_commands.cc
+  cli/help_export.cc
   cli/model_loading.cc
   cli/params_command.cc
   cli/progress.cc

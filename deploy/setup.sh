@@ -25,7 +25,7 @@ PACKAGES=(
   libnlopt-cxx-dev libnlopt-dev libcairo2-dev libcpp-httplib-dev
   iproute2 procps openssl python3
   python3-yaml yamllint docker-compose systemd
-  python3-pandas
+  python3-pandas zsh bash-completion man-db
 )
 
 log() { printf '[setup] %s\n' "$*"; }

@@ -10,6 +10,7 @@
 #include "build_info.h"
 #include "client/cli/calibration_commands.h"
 #include "client/cli/envelope_commands.h"
+#include "client/cli/help_export.h"
 #include "client/cli/params_command.h"
 #include "client/cli/run_command.h"
 #include "client/cli/service_commands.h"
@@ -67,6 +68,7 @@ int main(int argc, char** argv) {
   perch::cli::AddWatchCommand(app, &exit_code);
   perch::cli::AddCancelCommand(app, &exit_code);
   perch::cli::AddWorkersCommand(app, &exit_code);
+  perch::cli::AddHelpExportCommands(app, &exit_code);
   CheckNumbers(&app);
   try {
     app.parse(argc, argv);

@@ -109,6 +109,29 @@ def bad_arguments_refused():
     check(not os.path.exists(tempfile.gettempdir() + "/perch-never"), "a refused install wrote files")
 
 
+def manual_and_completion_installed():
+    # Where Debian's man-db, bash-completion and zsh look: /usr/local (and /usr for --prefix /usr).
+    for prefix, zsh_dir in (("/usr/local", "usr/local/share/zsh/site-functions"),
+                            ("/usr", "usr/share/zsh/vendor-completions")):
+        root = install("--prefix", prefix)
+        base = os.path.join(root, prefix.lstrip("/"))
+        man = os.path.join(base, "share/man/man1")
+        pages = sorted(os.listdir(man)) if os.path.isdir(man) else []
+        check("perch.1.gz" in pages and "perch-run.1.gz" in pages and "perch-params.1.gz" in pages,
+              f"{prefix}: man pages missing: {pages}")
+        r = subprocess.run(["man", "-l", "-P", "cat", os.path.join(man, "perch-run.1.gz")],
+                           capture_output=True, text=True, env={**os.environ, "MANWIDTH": "120"})
+        check(r.returncode == 0 and "--resume" in r.stdout, f"{prefix}: perch-run.1.gz does not render: {r.stderr}")
+        bash = os.path.join(base, "share/bash-completion/completions/perch")
+        check(os.path.isfile(bash) and "complete -o filenames -F _perch perch" in open(bash).read(),
+              f"{prefix}: bash completion missing")
+        zsh = os.path.join(root, zsh_dir, "_perch")
+        check(os.path.isfile(zsh) and open(zsh).readline().strip() == "#compdef perch",
+              f"{prefix}: zsh completion missing from {zsh_dir}")
+        for f in [bash, zsh, os.path.join(man, "perch.1.gz")]:
+            check(os.stat(f).st_mode & 0o777 == 0o644, f"{f} not 0644")
+
+
 def installed_entrypoint_runs():
     root = install()
     bindir = os.path.join(root, "usr/local/bin")
@@ -122,7 +145,7 @@ if __name__ == "__main__":
     try:
         run_checks("deploy-systemd-install", [files_in_place, units_verify_clean, units_hardened,
                                               reinstall_keeps_settings_and_prefix_usr, bad_arguments_refused,
-                                              installed_entrypoint_runs])
+                                              manual_and_completion_installed, installed_entrypoint_runs])
     finally:
         for r in ROOTS:
             shutil.rmtree(r, ignore_errors=True)
