@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -16,8 +17,11 @@ namespace perch::cli {
 namespace {
 
 // The YAML node a field path ("uncertainty[1].sd") points at, or the deepest node found.
+// (yaml-cpp's Node::operator= writes into the tree; reset() only rebinds, so the files'
+// YAML stays intact however many paths are looked up.)
 YAML::Node NodeAt(const YAML::Node& root, const std::string& path) {
-  YAML::Node node = root;
+  YAML::Node node;
+  node.reset(root);
   std::stringstream ss(path);
   std::string part;
   while (std::getline(ss, part, '.')) {
@@ -27,13 +31,18 @@ YAML::Node NodeAt(const YAML::Node& root, const std::string& path) {
       key = part.substr(0, b);
       index = std::stoi(part.substr(b + 1));
     }
-    if (!node.IsMap() || !node[key]) return node;
-    YAML::Node next = node[key];
+    const YAML::Node& current = node;
+    if (!current.IsMap() || !current[key]) return node;
+    YAML::Node next;
+    next.reset(current[key]);
     if (index >= 0) {
       if (!next.IsSequence() || index >= static_cast<int>(next.size())) return next;
-      next = next[index];
+      const YAML::Node& list = next;
+      YAML::Node item;
+      item.reset(list[index]);
+      next.reset(item);
     }
-    node = next;
+    node.reset(next);
   }
   return node;
 }
@@ -72,6 +81,19 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
   if (auto issue = runner::CheckSweep(spec, /*resolved=*/false)) {
     return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
   }
+  // Problems are collected phase by phase, so a file's mistakes are reported together.
+  std::vector<std::string> errors;
+  auto collect = [&](const Status& st) {
+    if (!st.ok() && std::find(errors.begin(), errors.end(), st.message()) == errors.end()) {
+      errors.push_back(st.message());
+    }
+  };
+  auto report = [&]() -> Status {
+    std::string text;
+    for (const std::string& e : errors) text += (text.empty() ? "" : "\n") + e;
+    if (errors.size() > 1) text += "\n(" + std::to_string(errors.size()) + " errors)";
+    return Status::InvalidArgument(text);
+  };
   // The base model: the paper's, the sweep's model file, its effects and overrides.
   perch::v1::Model base = model::PaperModel();
   const config::MergeOptions options = ModelMergeOptions();
@@ -86,18 +108,19 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
     }
     const std::string file =
         spec.model_file()[0] == '/' ? spec.model_file() : dir + "/" + spec.model_file();
-    PERCH_RETURN_IF_ERROR(
+    collect(
         config::MergeYamlFile(file, &base, options).WithContext(at("model_file") + ": model_file"));
   }
   for (int i = 0; i < spec.effects_size(); ++i) {
-    PERCH_RETURN_IF_ERROR(model::EnableEffect(spec.effects(i), &base)
-                              .WithContext(at("effects[" + std::to_string(i) + "]") + ": effects[" +
-                                           std::to_string(i) + "]"));
+    collect(model::EnableEffect(spec.effects(i), &base)
+                .WithContext(at("effects[" + std::to_string(i) + "]") + ": effects[" +
+                             std::to_string(i) + "]"));
   }
   for (int i = 0; i < spec.set_size(); ++i) {
-    PERCH_RETURN_IF_ERROR(config::ApplyOverride(spec.set(i), &base, options)
-                              .WithContext(at("set[" + std::to_string(i) + "]")));
+    collect(config::ApplyOverride(spec.set(i), &base, options)
+                .WithContext(at("set[" + std::to_string(i) + "]")));
   }
+  if (!errors.empty()) return report();
   // Configurations: none given means one, the vertical wall (or the swept surface angle).
   if (spec.configurations_size() == 0) {
     spec.add_configurations()->set_name(runner::AxisPresent(spec.surface_angle()) ? "sweep"
@@ -108,19 +131,18 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
     const std::string path = "configurations[" + std::to_string(c) + "]";
     perch::v1::Model m = base;
     if (!cfg->gripper().empty()) {
-      PERCH_RETURN_IF_ERROR(model::ApplyGripperPreset(cfg->gripper(), m.mutable_gripper())
-                                .WithContext(at(path + ".gripper") + ": " + path + ".gripper"));
+      collect(model::ApplyGripperPreset(cfg->gripper(), m.mutable_gripper())
+                  .WithContext(at(path + ".gripper") + ": " + path + ".gripper"));
     }
     for (int i = 0; i < cfg->set_size(); ++i) {
-      PERCH_RETURN_IF_ERROR(config::ApplyOverride(cfg->set(i), &m, options)
-                                .WithContext(at(path + ".set[" + std::to_string(i) + "]")));
+      collect(config::ApplyOverride(cfg->set(i), &m, options)
+                  .WithContext(at(path + ".set[" + std::to_string(i) + "]")));
     }
-    for (const std::string& set : extra_sets) {
-      PERCH_RETURN_IF_ERROR(config::ApplyOverride(set, &m, options));
-    }
-    PERCH_RETURN_IF_ERROR(config::ValidateRanges(m).WithContext(at(path) + ": " + path));
+    for (const std::string& set : extra_sets) collect(config::ApplyOverride(set, &m, options));
+    if (errors.empty()) collect(config::ValidateRanges(m).WithContext(at(path) + ": " + path));
     *cfg->mutable_resolved_model() = std::move(m);
   }
+  if (!errors.empty()) return report();
   if (auto issue = runner::CheckSweep(spec, /*resolved=*/true)) {
     return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
   }

@@ -90,6 +90,29 @@ TEST(SweepLoaderTest, ModelFileIsRelativeToTheSweepAndExtendsInherits) {
   EXPECT_EQ(spec->uncertainty_size(), 1);
 }
 
+TEST(SweepLoaderTest, ReportsAllErrorsOfTheFileTogether) {
+  // Mistakes in different keys (caught while reading) and in the model overrides of two
+  // configurations (caught while resolving) are each reported in one go.
+  auto typos = LoadSweep(Write("typos.yaml",
+                               "samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\n"
+                               "seeed: 3\nscatter: {pitch: -1}\n"));
+  ASSERT_FALSE(typos.ok());
+  EXPECT_NE(typos.status().message().find(":3:1: unknown key 'seeed'"), std::string::npos)
+      << typos.status().message();
+  EXPECT_NE(typos.status().message().find(":4:18: scatter.pitch = -1 is outside"),
+            std::string::npos)
+      << typos.status().message();
+  auto sets = LoadSweep(Write("sets.yaml",
+                              "samples_per_cell: 4\nnormal_velocity: {min: 1, max: 2, count: 2}\n"
+                              "configurations:\n  - {name: vertical, set: [foam.stifness=1]}\n"
+                              "  - {name: inverted, set: [wall.stiffness=-5]}\n"));
+  ASSERT_FALSE(sets.ok());
+  const std::string& text = sets.status().message();
+  EXPECT_NE(text.find(":4:28: --set foam.stifness=1"), std::string::npos) << text;
+  EXPECT_NE(text.find(":5:28: --set wall.stiffness=-5"), std::string::npos) << text;
+  EXPECT_NE(text.find("(2 errors)"), std::string::npos) << text;
+}
+
 TEST(SweepLoaderTest, ExtendsReplacesAWholeAxis) {
   // The base sweeps v_n as a range; the child asks for one value (a list): the child's
   // axis replaces the base's instead of being merged into it.
