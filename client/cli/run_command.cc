@@ -44,6 +44,7 @@ struct RunOptions {
   std::vector<std::string> sets;
   uint32_t cells_per_job = 1;
   uint32_t samples_per_job = 0;
+  double checkpoint_interval_s = 10;
   bool quiet = false;
 };
 
@@ -113,6 +114,24 @@ int Execute(const RunOptions& o, const std::string& out_dir, RunState state) {
     options.done_jobs = &state.done_jobs;
     options.done_cells = &state.done_cells;
   }
+  // Checkpoints while running, so that a run killed outright (SIGKILL, power) resumes too.
+  RunState checkpoint = state;
+  bool checkpoint_warned = false;
+  options.checkpoint_interval_s = o.checkpoint_interval_s;
+  options.on_checkpoint = [&](const std::vector<uint8_t>& jobs,
+                              const std::vector<runner::CellAggregate>& cells) {
+    checkpoint.done_jobs = jobs;
+    checkpoint.done_cells = cells;
+    if (samples) {
+      samples->Flush();
+      checkpoint.samples_csv_bytes = samples->bytes();
+    }
+    if (Status st = WriteRunState(out_dir, checkpoint); !st.ok() && !checkpoint_warned) {
+      checkpoint_warned = true;
+      std::fprintf(stderr, "perch run: warning: cannot write a checkpoint: %s\n",
+                   st.message().c_str());
+    }
+  };
   g_stop = false;
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
@@ -155,6 +174,9 @@ int Execute(const RunOptions& o, const std::string& out_dir, RunState state) {
 
 int RunSweep(const RunOptions& o) {
   if (o.threads < 0) return Fail(2, Status::InvalidArgument("--threads must be >= 1"));
+  if (!(o.checkpoint_interval_s > 0)) {
+    return Fail(2, Status::InvalidArgument("--checkpoint-interval must be > 0 seconds"));
+  }
   if (o.samples_deprecated) {
     std::fprintf(stderr,
                  "perch run: warning: --samples is deprecated and will be removed in the next "
@@ -235,6 +257,9 @@ void AddRunCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--samples-per-job", o->samples_per_job,
                   "samples per job, 0 = all of a cell (scheduling only)")
+      ->capture_default_str();
+  cmd->add_option("--checkpoint-interval", o->checkpoint_interval_s,
+                  "seconds between the checkpoints --resume continues from, even after a kill")
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "no progress output");
   cmd->callback([o, exit_code] { *exit_code = RunSweep(*o); });

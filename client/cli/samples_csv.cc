@@ -99,6 +99,10 @@ void SamplesCsv::WriteJob(const std::vector<Row>& rows) {
   bytes_ += static_cast<long>(out.size());
 }
 
+void SamplesCsv::Flush() {
+  if (file_ && std::fflush(file_) != 0) failed_ = true;
+}
+
 Status SamplesCsv::Close() {
   if (!file_) return Status::Ok();
   const bool ok = std::fflush(file_) == 0 && !failed_;

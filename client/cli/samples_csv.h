@@ -32,6 +32,8 @@ class SamplesCsv final : public runner::OrderedSampleWriter {
   void WriteJob(const std::vector<Row>& rows) override;
   /// Bytes written so far (header included): what a checkpoint records.
   long bytes() const { return bytes_; }
+  /// Pushes the rows written so far to the file (before a checkpoint records bytes()).
+  void Flush();
   /// Flushes and moves FILE.part to FILE.
   Status Close();
 

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <fstream>
 #include <vector>
 
 #include "client/plot/envelope_plot.h"
@@ -62,6 +63,13 @@ Status CheckOutputDirectory(const std::string& dir, const perch::v1::SweepSpec& 
   if (names.empty() || force) return Status::Ok();
   std::string holds;
   perch::v1::SweepSpec earlier;
+  // A run of this sweep killed before it wrote an envelope left only its checkpoint.
+  perch::v1::SweepSpec checkpointed;
+  if (std::ifstream in(dir + "/.perch-run/sweep.binpb", std::ios::binary);
+      in && checkpointed.ParseFromIstream(&in) &&
+      google::protobuf::util::MessageDifferencer::Equals(checkpointed, resolved)) {
+    return Status::Ok();
+  }
   Provenance prov;
   auto env = ReadEnvelopeJson(dir + "/envelope.json", &prov, &earlier);
   if (env.ok()) {

@@ -142,6 +142,29 @@ done
 [ "$rc" = 0 ] && [ "$same" = 1 ] && [ ! -e "$tmp/int/.perch-run" ] \
   && ok "resumed twice (second interrupt rc $rc1): envelope and samples.csv byte-identical to an uninterrupted run" \
   || { fail "resume (rc $rc)"; cat "$tmp/res.out"; }
+# Killed outright (SIGKILL: no handler runs): the periodic checkpoint is enough to resume.
+"$perch" run "$tmp/long.yaml" --out "$tmp/kill" --threads 2 --samples-csv --cells-per-job 3 --quiet \
+  --checkpoint-interval 0.2 >/dev/null 2>&1 &
+pid=$!
+sleep 2
+kill -KILL "$pid"; wait "$pid" 2>/dev/null
+if [ -s "$tmp/kill/.perch-run/state.json" ] && [ ! -e "$tmp/kill/envelope.json" ]; then
+  "$perch" run --resume "$tmp/kill" --quiet >"$tmp/kill.out" 2>&1; rc=$?
+  same=1
+  for f in envelope.csv envelope.json samples.csv; do cmp -s "$tmp/ref/$f" "$tmp/kill/$f" || { same=0; echo "differs: $f"; }; done
+  [ "$rc" = 0 ] && [ "$same" = 1 ] && ok "SIGKILL: resumed from the last checkpoint, byte-identical" \
+    || { fail "resume after SIGKILL (rc $rc)"; cat "$tmp/kill.out"; }
+else
+  fail "SIGKILL: no checkpoint written (or the run finished within 2 s)"; ls -la "$tmp/kill" "$tmp/kill/.perch-run"
+fi
+# Starting afresh in a killed run's directory (only its checkpoint there) is allowed too.
+"$perch" run "$tmp/long.yaml" --out "$tmp/kill2" --quiet --checkpoint-interval 0.2 >/dev/null 2>&1 &
+pid=$!; sleep 1; kill -KILL "$pid"; wait "$pid" 2>/dev/null
+[ -s "$tmp/kill2/.perch-run/sweep.binpb" ] && [ ! -e "$tmp/kill2/envelope.json" ] \
+  && "$perch" run "$tmp/long.yaml" --out "$tmp/kill2" --threads 2 --cells-per-job 3 --quiet >/dev/null 2>"$tmp/err" \
+  && cmp -s "$tmp/kill2/envelope.csv" "$tmp/ref/envelope.csv" && [ ! -e "$tmp/kill2/.perch-run" ] \
+  && ok "fresh run over a killed run of the same sweep (no --force needed)" \
+  || { fail "fresh run over a killed run"; cat "$tmp/err"; ls -a "$tmp/kill2"; }
 "$perch" run --resume "$tmp/int" >"$tmp/again.out" 2>&1 && grep -q "already complete, nothing to resume" "$tmp/again.out" \
   && ok "--resume of a complete run: nothing to do, exit 0" || fail "resume complete"
 mkdir -p "$tmp/empty"

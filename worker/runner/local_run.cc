@@ -50,6 +50,7 @@ LocalRunResult RunLocally(std::shared_ptr<const SweepProgram> program,
   std::mutex mu;  // guards result, progress, the reorder buffer and the callback
   const auto start = Clock::now();
   auto last_report = start;
+  auto last_checkpoint = start;
   // Per-sample rows are written in plan order: finished jobs wait here until every
   // earlier job has been written (the window stays about as small as the thread count).
   struct Finished {
@@ -108,6 +109,11 @@ LocalRunResult RunLocally(std::shared_ptr<const SweepProgram> program,
         mark_done(index, cells);
       }
       const auto now = Clock::now();
+      if (options.on_checkpoint && std::chrono::duration<double>(now - last_checkpoint).count() >=
+                                       options.checkpoint_interval_s) {
+        last_checkpoint = now;
+        options.on_checkpoint(result.done_jobs, result.done_cells);
+      }
       if (options.on_progress &&
           std::chrono::duration<double>(now - last_report).count() >= options.progress_interval_s) {
         last_report = now;

@@ -53,6 +53,13 @@ struct LocalRunOptions {
   /// exactly those jobs. Both null for a fresh run.
   const std::vector<uint8_t>* done_jobs = nullptr;
   const std::vector<CellAggregate>* done_cells = nullptr;
+  /// Called about every checkpoint_interval_s, under the same lock as the per-sample
+  /// writer, with what a later run may resume from so far (as LocalRunResult::done_jobs /
+  /// done_cells): so that even a killed run can be resumed.
+  std::function<void(const std::vector<uint8_t>& done_jobs,
+                     const std::vector<CellAggregate>& done_cells)>
+      on_checkpoint;
+  double checkpoint_interval_s = 10;
 };
 
 struct LocalRunResult {
