@@ -43,9 +43,13 @@ target_link_libraries(perch_calibration PUBLIC perch_sim perch_runner perch_enve
 add_library(perch_cli_lib STATIC
   cli/calibration_commands.cc
   cli/envelope_commands.cc
+  cli/help_export.cc
   cli/model_loading.cc
+  cli/params_command.cc
   cli/progress.cc
   cli/run_command.cc
+  cli/run_state.cc
+  cli/samples_csv.cc
   cli/service_commands.cc
   cli/simulate_command.cc
   cli/trace_csv.cc

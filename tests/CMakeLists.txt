@@ -25,6 +25,7 @@ perch_test(sweep_test SOURCES worker/runner/sweep_test.cc LIBS perch_cli_lib)
 perch_test(local_run_test SOURCES worker/runner/local_run_test.cc LIBS perch_cli_lib)
 perch_test(sweep_loader_test SOURCES client/sweep/sweep_loader_test.cc LIBS perch_cli_lib)
 perch_test(envelope_test SOURCES client/envelope/envelope_test.cc LIBS perch_envelope)
+perch_test(summary_test SOURCES client/envelope/summary_test.cc LIBS perch_envelope)
 perch_test(envelope_plot_test SOURCES client/plot/envelope_plot_test.cc LIBS perch_plot)
 perch_test(effects_test SOURCES worker/model/effects_test.cc LIBS perch_cli_lib)
 perch_test(likelihood_test SOURCES client/calibration/likelihood_test.cc LIBS perch_calibration)
@@ -52,6 +53,14 @@ set_tests_properties(calibration_study_test PROPERTIES
 add_test(NAME set_rule_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/set_rule_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})
+add_test(NAME params_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/params_cli_test.sh $<TARGET_FILE:perch>
+                 ${CMAKE_SOURCE_DIR})
+add_test(NAME run_outputs_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_outputs_cli_test.sh $<TARGET_FILE:perch>
+                 ${CMAKE_SOURCE_DIR})
+add_test(NAME completion_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/completion_cli_test.sh $<TARGET_FILE:perch>)
 add_test(NAME run_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cctype>
 #include <fstream>
 #include <sstream>
@@ -17,8 +18,11 @@ namespace perch::cli {
 namespace {
 
 // The YAML node a field path ("uncertainty[1].sd") points at, or the deepest node found.
+// (yaml-cpp's Node::operator= writes into the tree; reset() only rebinds, so the files'
+// YAML stays intact however many paths are looked up.)
 YAML::Node NodeAt(const YAML::Node& root, const std::string& path) {
-  YAML::Node node = root;
+  YAML::Node node;
+  node.reset(root);
   std::stringstream ss(path);
   std::string part;
   while (std::getline(ss, part, '.')) {
@@ -28,13 +32,18 @@ YAML::Node NodeAt(const YAML::Node& root, const std::string& path) {
       key = part.substr(0, b);
       index = std::stoi(part.substr(b + 1));
     }
-    if (!node.IsMap() || !node[key]) return node;
-    YAML::Node next = node[key];
+    const YAML::Node& current = node;
+    if (!current.IsMap() || !current[key]) return node;
+    YAML::Node next;
+    next.reset(current[key]);
     if (index >= 0) {
       if (!next.IsSequence() || index >= static_cast<int>(next.size())) return next;
-      next = next[index];
+      const YAML::Node& list = next;
+      YAML::Node item;
+      item.reset(list[index]);
+      next.reset(item);
     }
-    node = next;
+    node.reset(next);
   }
   return node;
 }
@@ -48,18 +57,18 @@ std::string Where(const std::string& file, const YAML::Node& node) {
   return out.str();
 }
 
-// Where a sweep's `uncertainty` list was written: the last file of the `extends` chain that
-// sets it (a later file replaces the list), with its YAML for line numbers.
-struct UncertaintySource {
+// One file of a chain of `extends`: its name and YAML (for line numbers).
+struct Layer {
   std::string file;
   YAML::Node root;
 };
 
 // The --set rule: a command-line --set of a parameter the sweep samples would be overwritten
-// by every trajectory's draw, so it is refused, naming the uncertainty entry and the fix.
+// by every trajectory's draw, so it is refused, naming the uncertainty entry (at the file and
+// line that set it, `at`) and the fix.
+template <typename At>
 Status CheckSetsAgainstUncertainty(const perch::v1::SweepSpec& spec,
-                                   const std::vector<std::string>& extra_sets,
-                                   const UncertaintySource& where) {
+                                   const std::vector<std::string>& extra_sets, const At& at) {
   for (const std::string& set : extra_sets) {
     const std::string key = set.substr(0, set.find('='));
     for (int i = 0; i < spec.uncertainty_size(); ++i) {
@@ -69,7 +78,7 @@ Status CheckSetsAgainstUncertainty(const perch::v1::SweepSpec& spec,
       for (char& c : kind) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
       const std::string entry = "uncertainty[" + std::to_string(i) + "]";
       return Status::InvalidArgument(
-          Where(where.file, NodeAt(where.root, entry)) + ": " + entry + ": --set " + set +
+          at(entry) + ": " + entry + ": --set " + set +
           " is refused: the sweep draws " + key + " from a " + kind +
           " distribution for every trajectory, which would replace the --set value (the data "
           "would not show it). To test a new value, write a sweep that extends this "
@@ -81,34 +90,66 @@ Status CheckSetsAgainstUncertainty(const perch::v1::SweepSpec& spec,
   return Status::Ok();
 }
 
-// Resolves `spec`; `root` (may be undefined) is the YAML it came from, for line numbers.
+// The top-level key of a field path: "normal_velocity" of "normal_velocity.values[0]".
+std::string TopKey(const std::string& path) { return path.substr(0, path.find_first_of(".[")); }
+
+// Resolves `spec`; `layers` (base first, may be empty) are the files it came from: an issue
+// is reported at the file and line that set the key it is about.
 StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::string& base_dir,
                                        const std::vector<std::string>& extra_sets,
-                                       const std::string& source, const YAML::Node& root,
-                                       const UncertaintySource& uncertainty_source) {
-  auto at = [&](const std::string& path) { return Where(source, NodeAt(root, path)); };
+                                       const std::string& source,
+                                       const std::vector<Layer>& layers) {
+  auto at = [&](const std::string& path) {
+    const std::string key = TopKey(path);
+    for (auto it = layers.rbegin(); it != layers.rend(); ++it) {
+      if (it->root.IsMap() && it->root[key]) return Where(it->file, NodeAt(it->root, path));
+    }
+    return Where(source, layers.empty() ? YAML::Node() : NodeAt(layers.back().root, path));
+  };
   if (auto issue = runner::CheckSweep(spec, /*resolved=*/false)) {
     return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
   }
-  PERCH_RETURN_IF_ERROR(CheckSetsAgainstUncertainty(spec, extra_sets, uncertainty_source));
+  PERCH_RETURN_IF_ERROR(CheckSetsAgainstUncertainty(spec, extra_sets, at));
+  // Problems are collected phase by phase, so a file's mistakes are reported together.
+  std::vector<std::string> errors;
+  auto collect = [&](const Status& st) {
+    if (!st.ok() && std::find(errors.begin(), errors.end(), st.message()) == errors.end()) {
+      errors.push_back(st.message());
+    }
+  };
+  auto report = [&]() -> Status {
+    std::string text;
+    for (const std::string& e : errors) text += (text.empty() ? "" : "\n") + e;
+    if (errors.size() > 1) text += "\n(" + std::to_string(errors.size()) + " errors)";
+    return Status::InvalidArgument(text);
+  };
   // The base model: the paper's, the sweep's model file, its effects and overrides.
   perch::v1::Model base = model::PaperModel();
   const config::MergeOptions options = ModelMergeOptions();
   if (!spec.model_file().empty()) {
+    // Relative to the file that names it (a base file's model_file to the base file).
+    std::string dir = base_dir;
+    for (auto it = layers.rbegin(); it != layers.rend(); ++it) {
+      if (it->root.IsMap() && it->root["model_file"]) {
+        dir = DirectoryOf(it->file);
+        break;
+      }
+    }
     const std::string file =
-        spec.model_file()[0] == '/' ? spec.model_file() : base_dir + "/" + spec.model_file();
-    PERCH_RETURN_IF_ERROR(
+        spec.model_file()[0] == '/' ? spec.model_file() : dir + "/" + spec.model_file();
+    collect(
         config::MergeYamlFile(file, &base, options).WithContext(at("model_file") + ": model_file"));
   }
   for (int i = 0; i < spec.effects_size(); ++i) {
-    PERCH_RETURN_IF_ERROR(model::EnableEffect(spec.effects(i), &base)
-                              .WithContext(at("effects[" + std::to_string(i) + "]") + ": effects[" +
-                                           std::to_string(i) + "]"));
+    collect(model::EnableEffect(spec.effects(i), &base)
+                .WithContext(at("effects[" + std::to_string(i) + "]") + ": effects[" +
+                             std::to_string(i) + "]"));
   }
   for (int i = 0; i < spec.set_size(); ++i) {
-    PERCH_RETURN_IF_ERROR(config::ApplyOverride(spec.set(i), &base, options)
-                              .WithContext(at("set[" + std::to_string(i) + "]")));
+    collect(config::ApplyOverride(spec.set(i), &base, options)
+                .WithContext(at("set[" + std::to_string(i) + "]")));
   }
+  if (!errors.empty()) return report();
   // Configurations: none given means one, the vertical wall (or the swept surface angle).
   if (spec.configurations_size() == 0) {
     spec.add_configurations()->set_name(runner::AxisPresent(spec.surface_angle()) ? "sweep"
@@ -119,19 +160,18 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
     const std::string path = "configurations[" + std::to_string(c) + "]";
     perch::v1::Model m = base;
     if (!cfg->gripper().empty()) {
-      PERCH_RETURN_IF_ERROR(model::ApplyGripperPreset(cfg->gripper(), m.mutable_gripper())
-                                .WithContext(at(path + ".gripper") + ": " + path + ".gripper"));
+      collect(model::ApplyGripperPreset(cfg->gripper(), m.mutable_gripper())
+                  .WithContext(at(path + ".gripper") + ": " + path + ".gripper"));
     }
     for (int i = 0; i < cfg->set_size(); ++i) {
-      PERCH_RETURN_IF_ERROR(config::ApplyOverride(cfg->set(i), &m, options)
-                                .WithContext(at(path + ".set[" + std::to_string(i) + "]")));
+      collect(config::ApplyOverride(cfg->set(i), &m, options)
+                  .WithContext(at(path + ".set[" + std::to_string(i) + "]")));
     }
-    for (const std::string& set : extra_sets) {
-      PERCH_RETURN_IF_ERROR(config::ApplyOverride(set, &m, options));
-    }
-    PERCH_RETURN_IF_ERROR(config::ValidateRanges(m).WithContext(at(path) + ": " + path));
+    for (const std::string& set : extra_sets) collect(config::ApplyOverride(set, &m, options));
+    if (errors.empty()) collect(config::ValidateRanges(m).WithContext(at(path) + ": " + path));
     *cfg->mutable_resolved_model() = std::move(m);
   }
+  if (!errors.empty()) return report();
   if (auto issue = runner::CheckSweep(spec, /*resolved=*/true)) {
     return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
   }
@@ -143,16 +183,17 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
 StatusOr<perch::v1::SweepSpec> ResolveSweep(perch::v1::SweepSpec spec, const std::string& base_dir,
                                             const std::vector<std::string>& extra_sets,
                                             const std::string& source) {
-  return Resolve(std::move(spec), base_dir, extra_sets, source, YAML::Node(),
-                 UncertaintySource{source, YAML::Node()});
+  return Resolve(std::move(spec), base_dir, extra_sets, source, {});
 }
 
 namespace {
 
-// Reads `path` into `spec`, first reading the sweep it `extends` (depth-limited). `root`
-// receives this file's YAML for line numbers; model files resolve relative to `dir`.
+// Reads `path` into `spec`, first reading the sweep it `extends` (depth-limited). `layers`
+// receives the files' YAML, base first; model files resolve relative to `dir`. A key this
+// file gives overrides the base's; an axis (normal_velocity, tangential_velocity, pitch,
+// surface_angle) given here replaces the base's axis whole, so a range can become a list.
 Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* spec,
-                     YAML::Node* root, std::string* dir, UncertaintySource* uncertainty) {
+                     std::vector<Layer>* layers, std::string* dir) {
   if (depth > 8) return Status::InvalidArgument(path + ": 'extends' nests more than 8 deep");
   std::ifstream in(path);
   if (!in) return Status::NotFound(path + ": cannot open the sweep file (check the path)");
@@ -171,15 +212,21 @@ Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* s
       return Status::InvalidArgument(Where(path, ext) + ": extends must be a file name");
     }
     const std::string base = RelativeToFile(path, ext.Scalar());
-    YAML::Node base_root;
     std::string base_dir;
-    PERCH_RETURN_IF_ERROR(ReadSweepFile(base, depth + 1, spec, &base_root, &base_dir, uncertainty)
+    PERCH_RETURN_IF_ERROR(ReadSweepFile(base, depth + 1, spec, layers, &base_dir)
                               .WithContext(Where(path, ext) + ": extends"));
+    const auto* type = spec->GetDescriptor();
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      if (!it->first.IsScalar()) continue;
+      const auto* field = type->FindFieldByName(it->first.Scalar());
+      if (field && field->message_type() == perch::v1::Axis::descriptor()) {
+        spec->GetReflection()->ClearField(spec, field);
+      }
+    }
   }
-  if (node.IsMap() && node["uncertainty"]) *uncertainty = {path, node};
   PERCH_RETURN_IF_ERROR(config::MergeYaml(node, spec, path));
   spec->clear_extends();
-  *root = node;
+  layers->push_back({path, node});
   *dir = DirectoryOf(path);
   return Status::Ok();
 }
@@ -189,11 +236,10 @@ Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* s
 StatusOr<perch::v1::SweepSpec> LoadSweep(const std::string& path,
                                          const std::vector<std::string>& extra_sets) {
   perch::v1::SweepSpec spec;
-  YAML::Node root;
+  std::vector<Layer> layers;
   std::string dir;
-  UncertaintySource uncertainty{path, YAML::Node()};
-  PERCH_RETURN_IF_ERROR(ReadSweepFile(path, 0, &spec, &root, &dir, &uncertainty));
-  return Resolve(std::move(spec), dir, extra_sets, path, root, uncertainty);
+  PERCH_RETURN_IF_ERROR(ReadSweepFile(path, 0, &spec, &layers, &dir));
+  return Resolve(std::move(spec), dir, extra_sets, path, layers);
 }
 
 }  // namespace perch::cli

@@ -202,20 +202,39 @@ class Merger {
       PERCH_RETURN_IF_ERROR(options_.resolve_preset(value.Scalar(), msg)
                                 .WithContext(Where(source_, value) + ": " + Join(path, "preset")));
     }
+    // Every key is tried: a file's errors are reported together, not one per attempt.
     for (auto it = node.begin(); it != node.end(); ++it) {
       const YAML::Node& key = it->first;
       if (!key.IsScalar()) {
-        return Status::InvalidArgument(Where(source_, key) + ": keys must be plain names");
+        Collect(Status::InvalidArgument(Where(source_, key) + ": keys must be plain names"));
+        continue;
       }
       const FieldDescriptor* field = FindField(type, key.Scalar());
-      if (field == nullptr) return UnknownKey(Where(source_, key), key.Scalar(), path, type);
+      if (field == nullptr) {
+        Collect(UnknownKey(Where(source_, key), key.Scalar(), path, type));
+        continue;
+      }
       if (field->name() == "preset" && field->type() == FieldDescriptor::TYPE_STRING) {
         msg->GetReflection()->SetString(msg, field, it->second.Scalar());
         continue;
       }
-      PERCH_RETURN_IF_ERROR(MergeField(it->second, msg, field, Join(path, field->name())));
+      Collect(MergeField(it->second, msg, field, Join(path, field->name())));
     }
     return Status::Ok();
+  }
+
+  /// Keeps a failed status for Result().
+  void Collect(const Status& st) {
+    if (!st.ok()) errors_.push_back(st.message());
+  }
+
+  /// Ok, or every error collected, one per line, in file order.
+  Status Result() const {
+    if (errors_.empty()) return Status::Ok();
+    std::string text;
+    for (const std::string& e : errors_) text += (text.empty() ? "" : "\n") + e;
+    if (errors_.size() > 1) text += "\n(" + std::to_string(errors_.size()) + " errors)";
+    return Status::InvalidArgument(text);
   }
 
   Status MergeField(const YAML::Node& value, Message* msg, const FieldDescriptor* field,
@@ -234,9 +253,9 @@ class Merger {
       for (size_t i = 0; i < value.size(); ++i) {
         const std::string item_path = path + "[" + std::to_string(i) + "]";
         if (field->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
-          PERCH_RETURN_IF_ERROR(MergeMessage(value[i], refl->AddMessage(msg, field), item_path));
+          Collect(MergeMessage(value[i], refl->AddMessage(msg, field), item_path));
         } else {
-          PERCH_RETURN_IF_ERROR(SetScalar(value[i], msg, field, item_path, /*repeated=*/true));
+          Collect(SetScalar(value[i], msg, field, item_path, /*repeated=*/true));
         }
       }
       return Status::Ok();
@@ -340,6 +359,7 @@ class Merger {
  private:
   std::string_view source_;
   const MergeOptions& options_;
+  std::vector<std::string> errors_;
 };
 
 // Shortest text that reads back as the same double.
@@ -347,6 +367,12 @@ std::string Shortest(double v) {
   char buf[32];
   const auto res = std::to_chars(buf, buf + sizeof(buf), v);
   return std::string(buf, res.ptr);
+}
+
+// "  # kg, 0.005 to 10: vehicle mass m", or nothing when the schema says nothing.
+std::string Comment(const FieldDescriptor* f) {
+  const std::string d = DescribeField(f);
+  return d.empty() ? std::string() : "  # " + d;
 }
 
 void AppendYaml(const Message& msg, int indent, std::ostringstream& out) {
@@ -390,25 +416,26 @@ void AppendYaml(const Message& msg, int indent, std::ostringstream& out) {
         break;
       case FieldDescriptor::CPPTYPE_DOUBLE:
         if (f->has_presence() && !refl->HasField(msg, f)) break;
-        out << pad << f->name() << ": " << Shortest(refl->GetDouble(msg, f)) << "\n";
+        out << pad << f->name() << ": " << Shortest(refl->GetDouble(msg, f)) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_FLOAT:
-        out << pad << f->name() << ": " << refl->GetFloat(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetFloat(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_INT32:
-        out << pad << f->name() << ": " << refl->GetInt32(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetInt32(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_INT64:
-        out << pad << f->name() << ": " << refl->GetInt64(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetInt64(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_UINT32:
-        out << pad << f->name() << ": " << refl->GetUInt32(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetUInt32(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_UINT64:
-        out << pad << f->name() << ": " << refl->GetUInt64(msg, f) << "\n";
+        out << pad << f->name() << ": " << refl->GetUInt64(msg, f) << Comment(f) << "\n";
         break;
       case FieldDescriptor::CPPTYPE_BOOL:
-        out << pad << f->name() << ": " << (refl->GetBool(msg, f) ? "true" : "false") << "\n";
+        out << pad << f->name() << ": " << (refl->GetBool(msg, f) ? "true" : "false") << Comment(f)
+            << "\n";
         break;
       case FieldDescriptor::CPPTYPE_STRING:
         if (!refl->GetString(msg, f).empty()) {
@@ -420,7 +447,7 @@ void AppendYaml(const Message& msg, int indent, std::ostringstream& out) {
         if (ev->number() == 0) break;
         std::string name = ev->name();
         for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-        out << pad << f->name() << ": " << name << "\n";
+        out << pad << f->name() << ": " << name << "  # one of: " << EnumChoices(f) << "\n";
         break;
       }
     }
@@ -468,6 +495,21 @@ Status ValidateRangesAt(const Message& msg, const std::string& prefix) {
 
 }  // namespace
 
+std::string DescribeField(const FieldDescriptor* field) {
+  const auto& opts = field->options();
+  const FieldRange r = RangeOf(field);
+  std::string out;
+  if (!r.unit.empty()) out = r.unit == "1" ? "dimensionless" : r.unit;
+  if (std::isfinite(r.min) || std::isfinite(r.max)) {
+    std::ostringstream range;
+    range << Shortest(r.min) << " to " << Shortest(r.max);
+    out += (out.empty() ? "" : ", ") + range.str();
+  }
+  const std::string& doc = opts.GetExtension(perch::v1::doc);
+  if (!doc.empty()) out += (out.empty() ? "" : ": ") + doc;
+  return out;
+}
+
 FieldRange RangeOf(const FieldDescriptor* field) {
   const auto& opts = field->options();
   FieldRange r{-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
@@ -480,7 +522,8 @@ FieldRange RangeOf(const FieldDescriptor* field) {
 Status MergeYaml(const YAML::Node& node, Message* msg, std::string_view source,
                  const MergeOptions& options) {
   Merger merger(source, options);
-  return merger.MergeMessage(node, msg, "");
+  merger.Collect(merger.MergeMessage(node, msg, ""));
+  return merger.Result();
 }
 
 Status MergeYamlFile(const std::string& path, Message* msg, const MergeOptions& options) {

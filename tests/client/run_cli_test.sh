@@ -8,6 +8,7 @@ set -u
 perch=$1
 src=$2
 . "$(dirname "$0")/cli_testlib.sh"
+# pandas is Debian's python3-pandas (deploy/setup.sh), so Debian's python reads the files.
 
 # A smaller copy of the main job's sweep (same model, uncertainty and scatter).
 cat >"$tmp/small.yaml" <<YAML
@@ -31,12 +32,23 @@ for args in "--threads 2" "--threads 2 --cells-per-job 5 --samples-per-job 3" \
 done
 
 # --- the outputs ------------------------------------------------------------------------
-python3 - "$tmp/ref" <<'PY' || fail "outputs"
+/usr/bin/python3 - "$tmp/ref" <<'PY' || fail "outputs"
 import csv, json, sys
 d = sys.argv[1]
-rows = [r for r in csv.DictReader(l for l in open(d + "/envelope.csv") if not l.startswith("#"))]
+import pandas
+lines = open(d + "/envelope.csv").read().splitlines()
+assert not any(l.startswith("#") for l in lines), "comment lines in envelope.csv"
+assert not any(f.lower() == "nan" for r in csv.reader(lines) for f in r), "nan in envelope.csv"
+assert len({len(r) for r in csv.reader(lines)}) == 1, "rows of different lengths"
+rows = list(csv.DictReader(open(d + "/envelope.csv")))
 assert len(rows) == 18 * 6, len(rows)
-for col in ["configuration", "normal_velocity_m_s", "tangential_velocity_m_s", "n", "k",
+# pandas with no options: every column, one row per cell, the cell column 0..N-1
+df = pandas.read_csv(d + "/envelope.csv")
+assert df.shape == (108, len(rows[0])), df.shape
+assert list(df["cell"]) == list(range(108))
+assert df["n"].sum() == 108 * 8 and (df["k"] <= df["n"]).all()
+assert df["mean_latch_time_s"].isna().any() and df["mean_latch_time_s"].notna().any()  # empty = missing
+for col in ["cell", "configuration", "normal_velocity_m_s", "tangential_velocity_m_s", "n", "k",
             "success", "no_latch", "jam", "pad_failure", "slip", "solver_error", "p_hat",
             "wilson_lo", "wilson_hi", "jeffreys_lo", "jeffreys_hi", "dominant_failure",
             "uncertain_boundary", "mean_peak_rebound_force_n", "mean_limit_margin"]:
@@ -45,9 +57,14 @@ for r in rows:
     n = int(r["n"]); assert n == 8
     assert sum(int(r[o]) for o in ["success","no_latch","jam","pad_failure","slip","solver_error"]) == n
     assert float(r["wilson_lo"]) <= float(r["p_hat"]) <= float(r["wilson_hi"])
-head = [l for l in open(d + "/envelope.csv") if l.startswith("#")]
-for key in ["perch_version", "git_commit", "model_hash", "seed: 2014", "sundials", "solver", "complete: true"]:
-    assert any(key in l for l in head), key
+meta = json.load(open(d + "/envelope.csv-metadata.json"))
+assert meta["url"] == "envelope.csv" and meta["dc:conformsTo"] == "perch.envelope.csv.v2"
+assert [c["name"] for c in meta["tableSchema"]["columns"]] == list(rows[0].keys())
+units = {c["name"]: c.get("perch:unit") for c in meta["tableSchema"]["columns"]}
+assert units["normal_velocity_m_s"] == "m/s" and units["mean_peak_rebound_force_n"] == "N"
+pv = meta["perch:provenance"]
+assert pv["seed"] == 2014 and pv["complete"] is True and pv["model_hash"] and pv["git_commit"]
+assert pv["sundials"] and pv["solver"].startswith("ERK_DP")
 j = json.load(open(d + "/envelope.json"))
 assert j["provenance"]["complete"] is True and len(j["cells"]) == 108
 assert j["sweep"]["configurations"][0]["resolved_model"]["body"]["mass"] == 0.12
@@ -57,8 +74,14 @@ PY
 [ "$fails" = 0 ] && ok "csv/json/svg/png outputs"
 
 "$perch" envelope "$tmp/ref" >"$tmp/summary.txt" || fail "perch envelope"
-grep -q "perches from v_n = " "$tmp/summary.txt" && grep -q "uncertain boundary cells" "$tmp/summary.txt" \
-  && ok "envelope summary" || { fail "summary"; cat "$tmp/summary.txt"; }
+grep -qE "^vertical \(90 deg, pitch 0 deg\) +108 +[0-9]+ +[0-9]+ +[0-9.]+  0.00: v_n [0-9.]+-[0-9.]+ +no_latch [0-9]+" "$tmp/summary.txt" \
+  && grep -q "uncertain: 95% interval contains 0.5" "$tmp/summary.txt" \
+  && ok "envelope summary: a table row per panel" || { fail "summary"; cat "$tmp/summary.txt"; }
+# A single-point sweep shows its answer: k/n and the interval.
+printf 'extends: %s/client/examples/microspine-trial.yaml\nsamples_per_cell: 200\n' "$src" >"$tmp/spine.yaml"
+"$perch" run "$tmp/spine.yaml" --out "$tmp/spine" --quiet >/dev/null && "$perch" envelope "$tmp/spine" >"$tmp/spine.txt"
+grep -qE "^  v_n 1.50, v_t 0.20 m/s: [0-9]+/200 perch = [01]\.[0-9]{3} \(95% Wilson 0\.[0-9]{3}-[01]\.[0-9]{3}\)" "$tmp/spine.txt" \
+  && ! grep -q "n/a" "$tmp/spine.txt" && ok "single-point summary: k/n with interval" || { fail "single-point summary"; cat "$tmp/spine.txt"; }
 
 # --- progress: a bar on a terminal, log lines otherwise ------------------------------------
 "$perch" run "$tmp/small.yaml" --out "$tmp/p" 2>"$tmp/plain.err" >/dev/null
@@ -69,8 +92,8 @@ grep -q $'\r.*\[########################\] 100% 864/864 traj' "$tmp/tty.out" \
   && ok "progress bar on a terminal" || { fail "tty progress"; cat -v "$tmp/tty.out" | head -5; }
 
 # --- per-sample rows, deterministic --------------------------------------------------------
-"$perch" run "$tmp/small.yaml" --out "$tmp/s1" --threads 1 --samples --quiet >/dev/null
-"$perch" run "$tmp/small.yaml" --out "$tmp/s2" --threads 2 --samples --cells-per-job 7 --quiet >/dev/null
+"$perch" run "$tmp/small.yaml" --out "$tmp/s1" --threads 1 --samples-csv --quiet >/dev/null
+"$perch" run "$tmp/small.yaml" --out "$tmp/s2" --threads 2 --samples-csv --cells-per-job 7 --quiet >/dev/null
 rows=$(($(wc -l <"$tmp/s1/samples.csv") - 1))
 [ "$rows" = $((108 * 8)) ] && cmp -s "$tmp/s1/samples.csv" "$tmp/s2/samples.csv" \
   && ok "samples.csv: $rows rows, identical for 1 and 2 threads" || fail "samples.csv ($rows rows)"
@@ -172,6 +195,23 @@ soft = panel("fig11-soft-rebound-no-foam-damping")
 assert soft["new_min_perch_vn"] < soft["base_min_perch_vn"]
 two = panel("fig11-2x-normal-damping")
 assert two["new_max_perch_vn"] > two["base_max_perch_vn"]
+# compare.json lists the points gained and lost; checked against the two envelope.csv files.
+import csv
+def perching(path):
+    return {(round(float(r["normal_velocity_m_s"]), 6), round(float(r["tangential_velocity_m_s"]), 6)): float(r["p_hat"]) >= 0.5
+            for r in csv.DictReader(open(path))}
+for v in ["fig11-2x-normal-damping", "fig11-soft-rebound-no-foam-damping"]:
+    j = json.load(open(f"{d}/cmp-{v}/compare.json"))
+    assert j["format"] == "perch.compare.v2"
+    p = j["panels"][0]
+    before, after = perching(f"{d}/ref/envelope.csv"), perching(f"{d}/{v}/envelope.csv")
+    gained = {k for k in after if after[k] and not before[k]}
+    lost = {k for k in after if before[k] and not after[k]}
+    key = lambda q: (round(q["normal_velocity_m_s"], 6), round(q["tangential_velocity_m_s"], 6))
+    assert {key(q) for q in p["gained"]} == gained and len(p["gained"]) == p["cells_gained"] > 0, v
+    assert {key(q) for q in p["lost"]} == lost and len(p["lost"]) == p["cells_lost"], v
+    assert all(q["new_p_hat"] >= 0.5 > q["base_p_hat"] for q in p["gained"]), v
+    assert all(q["base_p_hat"] >= 0.5 > q["new_p_hat"] for q in p["lost"]), v
 PY
 for v in fig11-2x-normal-damping; do [ -s "$tmp/cmp-$v/compare.png" ] || fail "compare.png"; done
 
