@@ -37,7 +37,11 @@ def test(c):
     done_before = c.metrics()["perch_jobs_completed_total"]
     c.perch("calibrate", *common, "--out", remote, "--service")
     m = c.metrics()
-    check(m["perch_sweeps_submitted_total"] == 2, f"sweeps submitted: {m['perch_sweeps_submitted_total']}")
+    # The envelope before, and the posterior-predictive envelope after: one sweep per
+    # posterior draw (CALIBRATION.md, section 5).
+    draws = json.load(open(f"{remote}/calibration.json"))["posterior"]["draws"]
+    check(m["perch_sweeps_submitted_total"] == 1 + draws,
+          f"sweeps submitted: {m['perch_sweeps_submitted_total']}, expected 1 + {draws} draws")
     check(m["perch_jobs_completed_total"] > done_before, "no jobs ran on the service")
     for sub in ("envelope-before", "envelope-after"):
         check(identical(f"{local}/{sub}/envelope.csv", f"{remote}/{sub}/envelope.csv"),

@@ -24,6 +24,24 @@ def data_rows(path):
     return [l for l in open(path) if not l.startswith("#")]
 
 
+def cells(path):
+    """The cells of an envelope.csv of any format version, on the columns both versions have
+    (version 1: `#` provenance lines, `nan` for missing; version 2: a `cell` column, empty
+    fields; ENVELOPE_FORMAT.md), values as text with missing values as ""."""
+    import csv
+    rows = list(csv.DictReader(data_rows(path)))
+    return [{k: ("" if v == "nan" else v) for k, v in r.items() if k != "cell"} for r in rows]
+
+
+def same_cells(a, b):
+    """True when every cell agrees on every column both files have."""
+    ca, cb = cells(a), cells(b)
+    if len(ca) != len(cb):
+        return False
+    common = set(ca[0]) & set(cb[0]) if ca else set()
+    return bool(common) and all(x[k] == y[k] for x, y in zip(ca, cb) for k in common)
+
+
 def test(c):
     data = os.path.join(c.src, "tests", "service", "data")
     db = os.path.join(c.tmp, "old.sqlite")
@@ -47,7 +65,9 @@ def test(c):
     (sid,), = c.db_query("SELECT sweep_id FROM sweeps")
     out = os.path.join(c.tmp, "env")
     c.envelope(sid, out)
-    check(data_rows(f"{out}/envelope.csv") == data_rows(os.path.join(data, "schema_v1_envelope.csv")),
+    # The fixture's envelope was written in envelope.csv format 1; the migrated database's is
+    # format 2: the cells must agree on every column both have.
+    check(same_cells(f"{out}/envelope.csv", os.path.join(data, "schema_v1_envelope.csv")),
           "perch envelope of the migrated database differs from before the migration")
     import csv
     env = list(csv.DictReader(data_rows(f"{out}/envelope.csv")))
