@@ -1,5 +1,6 @@
-"""Worker death: during a sweep of 453,600 trajectories a worker is killed with SIGKILL every
-2 s and a new one started. The coordinator re-issues the dead worker's jobs within about a
+"""Worker death: during a sweep of 1,512,000 trajectories a worker is killed with SIGKILL every
+1.5 s and a new one started (sized for >= 3 kills after the trajectory speed-up of issue 17:
+453,600 trajectories finished in 6.7 s, two kills). The coordinator re-issues the dead worker's jobs within about a
 second of the liveliness lease (0.5 s) expiring, and the final envelope is byte-identical to
 `perch run` with exactly the planned samples in every cell."""
 
@@ -12,7 +13,7 @@ from harness import check, identical, cells_exact, main
 
 SWEEP = """extends: $SRC/client/examples/vertical-wall.yaml
 name: worker-death
-samples_per_cell: 600
+samples_per_cell: 2000
 """
 
 
@@ -37,7 +38,7 @@ def test(c):
         state, pct = c.status(sid)
         if state != "running":
             break
-        time.sleep(2)
+        time.sleep(1.5)
         if c.status(sid)[0] != "running":
             break
         victim = workers.pop(0)
@@ -65,7 +66,7 @@ def test(c):
     dist = c.envelope(sid, os.path.join(c.tmp, "dist"))
     emb = c.run_embedded(sweep, os.path.join(c.tmp, "emb"))
     check(identical(f"{dist}/envelope.csv", f"{emb}/envelope.csv"), "envelope differs from perch run")
-    check(cells_exact(f"{dist}/envelope.json", 600), "per-cell n is not exact")
+    check(cells_exact(f"{dist}/envelope.json", 2000), "per-cell n is not exact")
     jobs = c.db_query("SELECT COUNT(*) FROM results WHERE sweep_id = ?", sid)[0][0]
     total = c.db_query("SELECT jobs_total FROM sweeps WHERE sweep_id = ?", sid)[0][0]
     check(jobs == total, f"{jobs} results for {total} jobs")
