@@ -78,8 +78,8 @@ Status CheckSetsAgainstUncertainty(const perch::v1::SweepSpec& spec,
       for (char& c : kind) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
       const std::string entry = "uncertainty[" + std::to_string(i) + "]";
       return Status::InvalidArgument(
-          at(entry) + ": " + entry + ": --set " + set +
-          " is refused: the sweep draws " + key + " from a " + kind +
+          at(entry) + ": " + entry + ": --set " + set + " is refused: the sweep draws " + key +
+          " from a " + kind +
           " distribution for every trajectory, which would replace the --set value (the data "
           "would not show it). To test a new value, write a sweep that extends this "
           "one and re-centres or removes that uncertainty entry (as "
