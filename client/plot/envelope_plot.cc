@@ -237,6 +237,16 @@ PanelGeometry ComputePanelGeometry(const Envelope& env, const PlotOptions& optio
   return g;
 }
 
+/// True when some measured point carries a deviance residual (a discrepancy map).
+bool HasResiduals(const PlotOptions& options) {
+  for (const auto& m : options.measured) {
+    if (std::isfinite(m.residual)) return true;
+  }
+  return false;
+}
+
+void ResidualRing(cairo_t* cr, double x, double y, double r);
+
 /// Legend height; must match DrawLegend.
 double LegendHeight(const PlotOptions& options) {
   double h = kLegendRow                             // "Dominant outcome"
@@ -244,6 +254,7 @@ double LegendHeight(const PlotOptions& options) {
              + kLegendRow + 34 + 2 * 14 + 10        // shading header, bar + ticks, captions
              + 2 * kLegendRow;                      // uncertain, not run
   if (!options.measured.empty()) h += kLegendRow;
+  if (HasResiduals(options)) h += 2 * kLegendRow + 18;  // ring scale, its captions
   if (options.base != nullptr) h += kLegendRow;
   return h;
 }
@@ -599,6 +610,24 @@ void DrawLegend(cairo_t* cr, const PlotOptions& options) {
     SetColour(cr, kInk);
     Text(cr, tx, y + 14, "measured k/n (wedge = k/n)", kFontLegend);
     y += kLegendRow;
+  }
+  if (HasResiduals(options)) {
+    // The ring scale: deviance residual of the measured k/n against the model's P.
+    Text(cr, x, y + 14, "Ring: deviance residual r", kFontLegend);
+    y += kLegendRow;
+    const double step = 36;
+    const double values[] = {-3, -1.5, 0, 1.5, 3};
+    for (int i = 0; i < 5; ++i) {
+      const double cx = x + 8 + step * i;
+      ResidualRing(cr, cx, y + kLegendRow / 2 - 4, values[i]);
+      MeasuredMarker(cr, cx, y + kLegendRow / 2 - 4, 1, 2);
+      SetColour(cr, kInk);
+      Text(cr, cx, y + kLegendRow + 4,
+           i == 0 ? "<= -3" : (i == 4 ? ">= +3" : FormatNumber(values[i])), kFontLegendSmall, 0.5);
+    }
+    y += kLegendRow;
+    Text(cr, x, y + 11 + 4, "red: fewer successes than predicted, blue: more", kFontLegendSmall);
+    y += 14;
   }
   if (options.base != nullptr) {
     cairo_move_to(cr, x, y + kLegendRow / 2);
