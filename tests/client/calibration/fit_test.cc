@@ -10,6 +10,30 @@
 namespace perch::calibration {
 namespace {
 
+// Conditions on the vertical wall at every (v_n, v_t) of the two lists.
+std::vector<Condition> VerticalGrid(const std::vector<double>& vns,
+                                    const std::vector<double>& vts) {
+  std::vector<Condition> conditions;
+  for (double vn : vns) {
+    for (double vt : vts) {
+      Condition k;
+      k.configuration = "vertical";
+      k.normal_velocity = vn;
+      k.tangential_velocity = vt;
+      conditions.push_back(k);
+    }
+  }
+  return conditions;
+}
+
+// The shipped design's launcher scatter in velocity (no pitch scatter).
+perch::v1::LauncherScatter LauncherScatter() {
+  perch::v1::LauncherScatter scatter;
+  scatter.set_normal_velocity(0.05);
+  scatter.set_tangential_velocity(0.05);
+  return scatter;
+}
+
 TEST(FitTest, UnitCubeMappingRoundTripsAndStaysInRange) {
   const Candidate c = EffectCandidate("pad_slip", model::PaperModel());
   ASSERT_EQ(c.num_effect_params, 1);
@@ -34,19 +58,8 @@ TEST(FitTest, AiccPenalisesParameters) {
 
 // Trials drawn from the Predictor itself with pad_slip at 3 mm, fitted with other draws.
 TEST(FitTest, RecoversAHiddenParameter) {
-  std::vector<Condition> conditions;
-  for (double vn : {0.8, 1.2, 1.6, 2.0}) {
-    for (double vt : {0.2, 0.5, 0.8}) {
-      Condition k;
-      k.configuration = "vertical";
-      k.normal_velocity = vn;
-      k.tangential_velocity = vt;
-      conditions.push_back(k);
-    }
-  }
-  perch::v1::LauncherScatter scatter;
-  scatter.set_normal_velocity(0.05);
-  scatter.set_tangential_velocity(0.05);
+  const std::vector<Condition> conditions = VerticalGrid({0.8, 1.2, 1.6, 2.0}, {0.2, 0.5, 0.8});
+  const perch::v1::LauncherScatter scatter = LauncherScatter();
   const Candidate c = EffectCandidate("pad_slip", model::PaperModel());
   std::vector<double> truth = {0.003, c.params[1].start, c.params[2].start};
   Predictor data({model::PaperModel()}, conditions, scatter, 11, 40, 2);
@@ -101,19 +114,8 @@ TEST(FitTest, StackedCandidatesKeepEarlierEffectsAndTheNuisanceLast) {
 // base model the fit does not have (foam 15% stiffer, rebound spring 10% softer), so the
 // optimum is not a point of the candidate family: the situation of real data.
 TEST(FitTest, FitsConvergeAnotherSeedsOptimumDoesNotImprove) {
-  std::vector<Condition> conditions;
-  for (double vn : {1.0, 1.4, 1.8, 2.2, 2.6}) {
-    for (double vt : {0.0, 0.5}) {
-      Condition k;
-      k.configuration = "vertical";
-      k.normal_velocity = vn;
-      k.tangential_velocity = vt;
-      conditions.push_back(k);
-    }
-  }
-  perch::v1::LauncherScatter scatter;
-  scatter.set_normal_velocity(0.05);
-  scatter.set_tangential_velocity(0.05);
+  const std::vector<Condition> conditions = VerticalGrid({1.0, 1.4, 1.8, 2.2, 2.6}, {0.0, 0.5});
+  const perch::v1::LauncherScatter scatter = LauncherScatter();
   perch::v1::Model lab = model::PaperModel();
   lab.mutable_foam()->set_stiffness(lab.foam().stiffness() * 1.15);
   lab.mutable_rebound()->set_stiffness(lab.rebound().stiffness() * 0.9);
