@@ -28,6 +28,7 @@
 #include "client/sweep/sweep_loader.h"
 #include "client/trials/trials.h"
 #include "common/config/yaml_proto.h"
+#include "common/util/format.h"
 #include "worker/model/effects.h"
 #include "worker/model/paper_parameters.h"
 #include "worker/runner/job_runner.h"
@@ -67,12 +68,6 @@ Status WriteJson(const std::string& path, const json& j) {
   f << j.dump(2) << "\n";
   f.close();
   return f ? Status::Ok() : Status::IoError(path + ": cannot write (disk full?)");
-}
-
-std::string Fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
 }
 
 json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }

@@ -5,18 +5,9 @@
 #include <cstdio>
 
 #include "client/calibration/likelihood.h"
+#include "common/util/format.h"
 
 namespace perch::calibration {
-namespace {
-
-std::string Fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
-
-}  // namespace
-
 StatusOr<Scored> Selection::FitScored(const Candidate& c, const std::vector<double>& start,
                                       double reference, bool screen) {
   FitOptions fo = ctx_.fit_options;

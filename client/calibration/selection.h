@@ -117,7 +117,6 @@ class Selection {
   Comparison Compare(const Scored& s, const Scored& current) const;
   bool can_hold_out() const { return ctx_.campaign->configurations.size() >= 2; }
   int n_trials() const { return static_cast<int>(ctx_.campaign->trials.size()); }
-  const SelectionContext& context() const { return ctx_; }
 
  private:
   SelectionContext ctx_;
