@@ -1,5 +1,10 @@
 # Envelope statistics (shared by `perch run`, `perch envelope`, `perch compare`).
 add_library(perch_envelope STATIC
+  envelope/adaptive_envelope.cc
+  envelope/adaptive_plan.cc
+  envelope/adaptive_run.cc
+  envelope/adaptive_sequence.cc
+  envelope/adaptive_study.cc
   envelope/build_envelope.cc
   envelope/envelope.cc
   envelope/envelope_io.cc

@@ -25,6 +25,8 @@ perch_test(sweep_test SOURCES worker/runner/sweep_test.cc LIBS perch_cli_lib)
 perch_test(local_run_test SOURCES worker/runner/local_run_test.cc LIBS perch_cli_lib)
 perch_test(sweep_loader_test SOURCES client/sweep/sweep_loader_test.cc LIBS perch_cli_lib)
 perch_test(envelope_test SOURCES client/envelope/envelope_test.cc LIBS perch_envelope)
+perch_test(adaptive_sequence_test SOURCES client/envelope/adaptive_sequence_test.cc
+           LIBS perch_envelope)
 perch_test(summary_test SOURCES client/envelope/summary_test.cc LIBS perch_envelope)
 perch_test(envelope_plot_test SOURCES client/plot/envelope_plot_test.cc LIBS perch_plot)
 perch_test(effects_test SOURCES worker/model/effects_test.cc LIBS perch_cli_lib)
@@ -61,6 +63,9 @@ add_test(NAME run_outputs_cli_test
                  ${CMAKE_SOURCE_DIR})
 add_test(NAME completion_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/completion_cli_test.sh $<TARGET_FILE:perch>)
+add_test(NAME adaptive_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/adaptive_cli_test.sh $<TARGET_FILE:perch>
+                 ${CMAKE_SOURCE_DIR})
 add_test(NAME run_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})

@@ -13,6 +13,8 @@
 #include "client/cli/progress.h"
 #include "client/cli/run_state.h"
 #include "client/cli/samples_csv.h"
+#include "client/envelope/adaptive_envelope.h"
+#include "client/envelope/adaptive_run.h"
 #include "client/envelope/build_envelope.h"
 #include "client/envelope/outputs.h"
 #include "client/envelope/summary.h"
@@ -46,6 +48,7 @@ struct RunOptions {
   uint32_t samples_per_job = 0;
   double checkpoint_interval_s = 10;
   bool quiet = false;
+  bool adaptive = false;  // --adaptive: adaptive stopping and refinement with defaults
 };
 
 int Fail(int code, const Status& st) {
@@ -57,6 +60,105 @@ std::string Absolute(const std::string& path) {
   if (path.empty() || path[0] == '/') return path;
   char cwd[4096];
   return ::getcwd(cwd, sizeof(cwd)) ? std::string(cwd) + "/" + path : path;
+}
+
+// "round 4: 37 of 812 points open, 12,345 trajectories (budget 30,000), 2.1 s"
+std::string DescribeRounds(const envelope::AdaptiveProgress& p) {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), "round %u: %u of %u points open, %s trajectories%s%s, %s",
+                p.round + (p.round_total > 0 ? 1 : 0), p.open_points, p.points,
+                Grouped(p.used).c_str(), p.budget > 0 ? " of a budget of " : "",
+                p.budget > 0 ? Grouped(p.budget).c_str() : "", Duration(p.elapsed_s).c_str());
+  std::string out = buf;
+  if (p.round_total > 0) {
+    std::snprintf(buf, sizeof(buf), " (this round %s/%s)", Grouped(p.round_done).c_str(),
+                  Grouped(p.round_total).c_str());
+    out += buf;
+  }
+  return out;
+}
+
+// An adaptive sweep (client/envelope/ADAPTIVE.md): rounds until every point is decided, at
+// max_samples or out of budget; a stop keeps the rounds done (no --resume yet).
+int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunState& state) {
+  std::vector<envelope::MeasuredPoint> measured;
+  if (!state.measured.empty()) {
+    auto trials = trials::ReadTrials(state.measured);
+    if (!trials.ok()) return Fail(2, trials.status());
+    measured = trials::Summarise(*trials);
+  }
+  auto program = runner::SweepProgram::Make(state.spec);
+  if (!program.ok()) return Fail(2, program.status());
+  const runner::SweepLayout& layout = (*program)->layout();
+  if (Status st = envelope::MakeDirectories(out_dir); !st.ok()) return Fail(2, st);
+  RemoveRunState(out_dir);
+  envelope::RemoveStaleOutputs(out_dir, /*keep_samples=*/false);
+  const perch::v1::SweepSpec& spec = state.spec;
+  const envelope::AdaptiveSettings settings = envelope::SettingsOf(spec);
+  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  if (!o.quiet) {
+    std::string levels;
+    for (double l : settings.levels) {
+      char buf[32];
+      std::snprintf(buf, sizeof(buf), "%s%g", levels.empty() ? "" : ", ", l);
+      levels += buf;
+    }
+    std::fprintf(stderr,
+                 "perch run: %s: adaptive, %s grid cells, levels [%s] at %g%% confidence, "
+                 "%u-%u samples per point, refinement depth %u, budget %s, on %d thread%s\n",
+                 spec.name().c_str(), Grouped(layout.num_cells()).c_str(), levels.c_str(),
+                 100 * settings.confidence, settings.min_samples, settings.max_samples,
+                 settings.depth, settings.budget > 0 ? Grouped(settings.budget).c_str() : "none",
+                 threads, threads == 1 ? "" : "s");
+  }
+  envelope::AdaptivePlan plan(layout, settings);
+  envelope::AdaptiveRunOptions options;
+  options.threads = threads;
+  options.stop = &g_stop;
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  double last_line = -1e9;
+  if (!o.quiet) {
+    options.on_progress = [&](const envelope::AdaptiveProgress& p) {
+      if (tty) {
+        std::fprintf(stderr, "\r\033[K%s", DescribeRounds(p).c_str());
+      } else if (p.round_total == 0 || p.elapsed_s - last_line >= 5) {
+        last_line = p.elapsed_s;
+        std::fprintf(stderr, "%s\n", DescribeRounds(p).c_str());
+      }
+    };
+  }
+  g_stop = false;
+  std::signal(SIGINT, OnInterrupt);
+  std::signal(SIGTERM, OnInterrupt);
+  const envelope::AdaptiveRunResult result = envelope::RunAdaptively(*program, &plan, options);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (!o.quiet && tty) std::fprintf(stderr, "\n");
+  const envelope::Envelope env = envelope::BuildAdaptiveEnvelope(spec.name(), layout, plan);
+  const envelope::Provenance prov = envelope::MakeProvenance(spec, env.complete);
+  if (Status st = envelope::WriteEnvelopeOutputs(out_dir, env, prov, spec, measured); !st.ok()) {
+    return Fail(1, st);
+  }
+  uint32_t decided = 0, maxed = 0, budget = 0;
+  for (const envelope::AdaptivePoint& p : plan.points()) {
+    decided += p.stop == envelope::StopReason::kDecided;
+    maxed += p.stop == envelope::StopReason::kMaxSamples;
+    budget += p.stop == envelope::StopReason::kBudget;
+  }
+  std::printf(
+      "%s: adaptive, %s trajectories in %u rounds, %.1f s; %s points (%s refined): %s decided, "
+      "%s at max_samples, %s stopped by the budget%s\n",
+      spec.name().c_str(), Grouped(plan.used()).c_str(), plan.rounds(), result.seconds,
+      Grouped(plan.points().size()).c_str(),
+      Grouped(plan.points().size() - layout.num_cells()).c_str(), Grouped(decided).c_str(),
+      Grouped(maxed).c_str(), Grouped(budget).c_str(),
+      result.complete ? "" : " - interrupted, the rounds done written");
+  std::printf(
+      "envelope: %s/envelope.csv, envelope.csv-metadata.json, envelope.json, "
+      "envelope.svg, envelope.png\n",
+      out_dir.c_str());
+  std::printf("%s", envelope::SummaryText(env).c_str());
+  return result.complete ? 0 : 130;
 }
 
 // Runs `state.spec` (fresh, or continuing `state`'s done jobs) and writes DIR's outputs.
@@ -189,6 +291,10 @@ int RunSweep(const RunOptions& o) {
                          "--resume DIR continues an interrupted run with its own sweep and "
                          "settings: give only --threads or --quiet beside it"));
     }
+    if (o.adaptive) {
+      return Fail(2, Status::InvalidArgument(
+                         "--adaptive is a setting of a fresh run; --resume DIR takes none"));
+    }
     auto state = ReadRunState(o.resume_dir);
     if (!state.ok()) {
       envelope::Provenance prov;
@@ -212,6 +318,12 @@ int RunSweep(const RunOptions& o) {
   StatusOr<perch::v1::SweepSpec> spec = LoadSweep(o.sweep_file, o.sets);
   if (!spec.ok()) return Fail(2, spec.status());
   state.spec = std::move(*spec);
+  if (o.adaptive && !state.spec.has_adaptive()) state.spec.mutable_adaptive();
+  if (state.spec.has_adaptive() && (o.samples_csv || o.samples_deprecated)) {
+    return Fail(2, Status::InvalidArgument(
+                       "--samples-csv is not available for adaptive sweeps yet (their points "
+                       "take samples in rounds); run without it, or without `adaptive:`"));
+  }
   if (!o.measured_file.empty()) {
     auto trials = trials::ReadTrials(o.measured_file);
     if (!trials.ok()) return Fail(2, trials.status());
@@ -219,6 +331,12 @@ int RunSweep(const RunOptions& o) {
   }
   if (auto program = runner::SweepProgram::Make(state.spec); !program.ok()) {
     return Fail(2, program.status());
+  } else if (state.spec.has_adaptive()) {
+    if (Status st =
+            envelope::AdaptivePlan::Check((*program)->layout(), envelope::SettingsOf(state.spec));
+        !st.ok()) {
+      return Fail(2, st);
+    }
   }
   if (Status st = envelope::CheckOutputDirectory(o.out_dir, state.spec, o.force); !st.ok()) {
     return Fail(2, st);
@@ -231,6 +349,7 @@ int RunSweep(const RunOptions& o) {
   }
   state.job_size = {o.cells_per_job, o.samples_per_job};
   state.samples_csv = o.samples_csv || o.samples_deprecated;
+  if (state.spec.has_adaptive()) return ExecuteAdaptive(o, o.out_dir, state);
   return Execute(o, o.out_dir, std::move(state));
 }
 
@@ -262,6 +381,9 @@ void AddRunCommand(CLI::App& app, int* exit_code) {
                   "seconds between the checkpoints --resume continues from, even after a kill")
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "no progress output");
+  cmd->add_flag("--adaptive", o->adaptive,
+                "adaptive stopping and boundary refinement with the default settings (for a "
+                "sweep without an `adaptive:` block; client/envelope/ADAPTIVE.md)");
   cmd->callback([o, exit_code] { *exit_code = RunSweep(*o); });
 }
 

@@ -111,6 +111,17 @@ void AddSubmitCommand(CLI::App& app, int* exit_code) {
       *exit_code = Fail("submit", spec.status(), 2);
       return;
     }
+    if (spec->has_adaptive()) {
+      // Not silently run uniformly: the service does not drive adaptive rounds yet.
+      *exit_code =
+          Fail("submit",
+               Status::InvalidArgument(
+                   o->sweep + ": adaptive sweeps run embedded only for now (`perch run`); the "
+                              "service does not drive their rounds yet. Run it with `perch run`, "
+                              "or remove the `adaptive:` block to submit a uniform sweep"),
+               2);
+      return;
+    }
     auto client = Connect(o->flags, "submit");
     if (!client.ok()) {
       *exit_code = Fail("submit", client.status(), 1);

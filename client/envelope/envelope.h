@@ -39,9 +39,31 @@ struct CellStats {
   double mean_peak_rebound_force = kNaN;                   // N, over trajectories that latched
   double mean_limit_margin = kNaN;                         // over trajectories that latched
   double mean_latch_time = kNaN;                           // s, over trajectories that latched
+  // Adaptive sweeps (adaptive_envelope.h) only. Their stopping depends on the data, so the
+  // Wilson and Jeffreys intervals are not valid and left NaN; `interval` is the always-valid
+  // confidence sequence at the sweep's confidence (ADAPTIVE.md).
+  bool adaptive = false;
+  uint32_t key = 0;  // the point's draw key (`cell` in envelope.csv): AdaptivePoint::key
+  double interval_lo = kNaN, interval_hi = kNaN;
+  int depth = 0;                      // refinement level: 0 for grid cells
+  std::vector<std::string> verdicts;  // per level: "above", "below" or "open"
+  uint32_t looks = 0;                 // rounds in which the point was looked at
+  std::string stop;                   // "decided", "max_samples", "budget" or "running"
 
-  /// The 95% interval straddles 0.5: the cell is on the uncertain boundary.
-  bool uncertain() const { return n > 0 && wilson_lo < 0.5 && wilson_hi > 0.5; }
+  /// The cell is on the uncertain boundary: its 95% Wilson interval straddles 0.5 (adaptive:
+  /// its confidence sequence is open against some level).
+  bool uncertain() const {
+    if (adaptive) {
+      for (const std::string& v : verdicts) {
+        if (v == "open") return n > 0;
+      }
+      return false;
+    }
+    return n > 0 && wilson_lo < 0.5 && wilson_hi > 0.5;
+  }
+  /// The interval to report: the confidence sequence for adaptive cells, else Wilson's.
+  double reported_lo() const { return adaptive ? interval_lo : wilson_lo; }
+  double reported_hi() const { return adaptive ? interval_hi : wilson_hi; }
   /// The outcome that colours the cell: success if p_hat >= 0.5, else the dominant failure.
   sim::Outcome dominant() const {
     return (n > 0 && p_hat >= 0.5) || !has_failure ? sim::Outcome::kSuccess : dominant_failure;
@@ -69,6 +91,17 @@ struct Envelope {
   std::vector<CellStats> cells;  // in the sweep's cell order
   uint32_t planned_per_cell = 0;
   bool complete = false;  // every cell has its planned samples
+  /// Adaptive sweeps: the settings and what the rounds did, and the refined points (rows
+  /// after the grid cells, with their own coordinates; vn_index / vt_index are the grid cell
+  /// they lie in, from its lower corner).
+  bool adaptive = false;
+  std::vector<double> levels;
+  double confidence = 0.95;
+  uint32_t rounds = 0;
+  uint64_t trajectories = 0;
+  uint64_t budget = 0;
+  uint32_t depth = 0;
+  std::vector<CellStats> refined;
 };
 
 /// Measured trials summarised per condition (k successes of n), for overlays.

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "build_info.h"
+#include "client/envelope/adaptive_envelope.h"
 #include "common/util/atomic_file.h"
 
 namespace perch::envelope {
@@ -28,6 +29,19 @@ std::string Fmt(const char* format, double v) {
 nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 double JsonNum(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : kNaN; }
+
+// An adaptive cell's fields (the Wilson and Jeffreys intervals are not valid for it).
+void ReadAdaptiveCell(const nlohmann::json& c, CellStats* s) {
+  s->adaptive = true;
+  s->key = c.at("cell").get<uint32_t>();
+  s->wilson_lo = s->wilson_hi = s->jeffreys_lo = s->jeffreys_hi = kNaN;
+  s->interval_lo = JsonNum(c.at("interval").at(0));
+  s->interval_hi = JsonNum(c.at("interval").at(1));
+  s->depth = c.at("depth").get<int>();
+  s->looks = c.at("looks").get<uint32_t>();
+  s->stop = c.at("stop").get<std::string>();
+  s->verdicts = c.at("verdicts").get<std::vector<std::string>>();
+}
 
 Status WriteFile(const std::string& path, const std::string& text) {
   return WriteFileAtomically(path, text);
@@ -116,6 +130,64 @@ constexpr Column kTailColumns[] = {
 
 }  // namespace
 
+namespace {
+
+// Adaptive sweeps' columns after the common ones (one verdict column per level).
+constexpr Column kAdaptiveColumns[] = {
+    {"depth", "integer", "",
+     "refinement level: 0 for the sweep's grid cells, d for points "
+     "added at 1/2^d of the grid spacing"},
+    {"interval_lo", "double", "",
+     "always-valid confidence sequence (beta-binomial mixture) at the sweep's confidence, "
+     "lower end: the valid interval after adaptive stopping"},
+    {"interval_hi", "double", "", "always-valid confidence sequence, upper end"},
+    {"looks", "integer", "", "rounds in which the point was looked at"},
+    {"stop", "string", "",
+     "why sampling stopped: decided (against every level), max_samples, budget, running"},
+};
+
+std::string LevelName(double level) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "verdict_%g", level);
+  return buf;
+}
+
+void CsvRow(std::ostringstream& out, size_t index, const Envelope& env, const CellStats& c) {
+  const Panel& p = env.panels[static_cast<size_t>(c.panel)];
+  out << (c.adaptive ? c.key : index) << "," << p.configuration << ","
+      << Fmt("%.4f", p.surface_angle) << "," << Fmt("%.4f", p.pitch) << ","
+      << Fmt("%.6f", c.normal_velocity) << "," << Fmt("%.6f", c.tangential_velocity) << "," << c.n
+      << "," << c.k;
+  for (sim::Outcome o : sim::kAllOutcomes) out << "," << c.counts[sim::OutcomeIndex(o)];
+  out << "," << Fmt("%.6f", c.p_hat) << "," << Fmt("%.6f", c.wilson_lo) << ","
+      << Fmt("%.6f", c.wilson_hi) << "," << Fmt("%.6f", c.jeffreys_lo) << ","
+      << Fmt("%.6f", c.jeffreys_hi) << ","
+      << (c.has_failure ? sim::OutcomeName(c.dominant_failure) : "") << ","
+      << (c.uncertain() ? 1 : 0) << "," << Fmt("%.6f", c.mean_peak_rebound_force) << ","
+      << Fmt("%.6f", c.mean_limit_margin) << "," << Fmt("%.7f", c.mean_latch_time);
+  if (env.adaptive) {
+    out << "," << c.depth << "," << Fmt("%.6f", c.interval_lo) << "," << Fmt("%.6f", c.interval_hi)
+        << "," << c.looks << "," << c.stop;
+    for (size_t l = 0; l < env.levels.size(); ++l) {
+      out << "," << (l < c.verdicts.size() ? c.verdicts[l] : "");
+    }
+  }
+  out << "\n";
+}
+
+nlohmann::ordered_json AdaptiveJson(const Envelope& env) {
+  return {{"levels", env.levels},
+          {"confidence", env.confidence},
+          {"rounds", env.rounds},
+          {"trajectories", env.trajectories},
+          {"budget", env.budget},
+          {"depth", env.depth},
+          {"refined_points", env.refined.size()},
+          {"method", "beta-binomial mixture confidence sequence (client/envelope/ADAPTIVE.md)"}};
+}
+
+}  // namespace
+
 Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path) {
   (void)prov;  // provenance is in the sidecar (WriteEnvelopeCsvMetadata) and envelope.json
   std::ostringstream out;
@@ -123,26 +195,21 @@ Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::
   for (const Column& c : kLeadColumns) out << (first ? "" : ",") << c.name, first = false;
   for (sim::Outcome o : sim::kAllOutcomes) out << "," << sim::OutcomeName(o);
   for (const Column& c : kTailColumns) out << "," << c.name;
+  if (env.adaptive) {
+    for (const Column& c : kAdaptiveColumns) out << "," << c.name;
+    for (double level : env.levels) out << "," << LevelName(level);
+  }
   out << "\n";
-  for (size_t i = 0; i < env.cells.size(); ++i) {
-    const CellStats& c = env.cells[i];
-    const Panel& p = env.panels[static_cast<size_t>(c.panel)];
-    out << i << "," << p.configuration << "," << Fmt("%.4f", p.surface_angle) << ","
-        << Fmt("%.4f", p.pitch) << "," << Fmt("%.6f", c.normal_velocity) << ","
-        << Fmt("%.6f", c.tangential_velocity) << "," << c.n << "," << c.k;
-    for (sim::Outcome o : sim::kAllOutcomes) out << "," << c.counts[sim::OutcomeIndex(o)];
-    out << "," << Fmt("%.6f", c.p_hat) << "," << Fmt("%.6f", c.wilson_lo) << ","
-        << Fmt("%.6f", c.wilson_hi) << "," << Fmt("%.6f", c.jeffreys_lo) << ","
-        << Fmt("%.6f", c.jeffreys_hi) << ","
-        << (c.has_failure ? sim::OutcomeName(c.dominant_failure) : "") << ","
-        << (c.uncertain() ? 1 : 0) << "," << Fmt("%.6f", c.mean_peak_rebound_force) << ","
-        << Fmt("%.6f", c.mean_limit_margin) << "," << Fmt("%.7f", c.mean_latch_time) << "\n";
+  for (size_t i = 0; i < env.cells.size(); ++i) CsvRow(out, i, env, env.cells[i]);
+  for (size_t i = 0; i < env.refined.size(); ++i) {
+    CsvRow(out, env.cells.size() + i, env, env.refined[i]);
   }
   return WriteFile(path, out.str());
 }
 
 Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_name,
-                                const std::string& path) {
+                                const std::string& path, const Envelope* env) {
+  const bool adaptive = env && env->adaptive;
   nlohmann::ordered_json columns = nlohmann::ordered_json::array();
   auto add = [&](const Column& c) {
     nlohmann::ordered_json col = {{"name", c.name}, {"titles", c.name}, {"datatype", c.datatype}};
@@ -159,10 +226,21 @@ Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_n
                        {"dc:description", "trajectories that ended " + name}});
   }
   for (const Column& c : kTailColumns) add(c);
+  if (adaptive) {
+    for (const Column& c : kAdaptiveColumns) add(c);
+    for (double level : env->levels) {
+      columns.push_back({{"name", LevelName(level)},
+                         {"titles", LevelName(level)},
+                         {"datatype", "string"},
+                         {"dc:description",
+                          "above, below or open: the confidence sequence "
+                          "lies above, below or around this level"}});
+    }
+  }
   nlohmann::ordered_json j;
   j["@context"] = {"http://www.w3.org/ns/csvw", {{"perch", "https://perch.invalid/ns#"}}};
   j["url"] = csv_name;
-  j["dc:conformsTo"] = kEnvelopeCsvFormat;
+  j["dc:conformsTo"] = adaptive ? kAdaptiveEnvelopeCsvFormat : kEnvelopeCsvFormat;
   j["dc:title"] = "perch landing envelope: " + prov.sweep_name;
   j["perch:provenance"] = {
       {"sweep_name", prov.sweep_name},
@@ -174,7 +252,13 @@ Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_n
       {"seed", prov.seed},
       {"samples_per_cell", prov.samples_per_cell},
       {"complete", prov.complete},
-      {"intervals", "95% Wilson score and Jeffreys; means over trajectories that latched"}};
+      {"intervals", adaptive ? "adaptive sweep: wilson and jeffreys columns empty (not valid "
+                               "after data-dependent stopping); interval_lo/hi is the "
+                               "always-valid beta-binomial mixture confidence sequence; means "
+                               "over trajectories that latched"
+                             : "95% Wilson score and Jeffreys; means over trajectories that "
+                               "latched"}};
+  if (adaptive) j["perch:provenance"]["adaptive"] = AdaptiveJson(*env);
   j["dialect"] = {{"header", true}, {"delimiter", ","}};
   j["null"] = "";
   j["tableSchema"] = {{"columns", columns}, {"primaryKey", "cell"}};
@@ -209,31 +293,48 @@ Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
                            {"normal_velocities", p.normal_velocities},
                            {"tangential_velocities", p.tangential_velocities}});
   }
-  j["cells"] = nlohmann::ordered_json::array();
-  for (const CellStats& c : env.cells) {
+  auto cell_json = [&](const CellStats& c) {
     nlohmann::ordered_json counts;
     for (sim::Outcome o : sim::kAllOutcomes) {
       counts[std::string(sim::OutcomeName(o))] = c.counts[sim::OutcomeIndex(o)];
     }
-    j["cells"].push_back(
-        {{"panel", c.panel},
-         {"vn_index", c.vn_index},
-         {"vt_index", c.vt_index},
-         {"normal_velocity", c.normal_velocity},
-         {"tangential_velocity", c.tangential_velocity},
-         {"n", c.n},
-         {"k", c.k},
-         {"counts", counts},
-         {"p_hat", Num(c.p_hat)},
-         {"wilson", {Num(c.wilson_lo), Num(c.wilson_hi)}},
-         {"jeffreys", {Num(c.jeffreys_lo), Num(c.jeffreys_hi)}},
-         {"dominant_failure",
-          c.has_failure ? nlohmann::ordered_json(std::string(sim::OutcomeName(c.dominant_failure)))
-                        : nlohmann::ordered_json()},
-         {"uncertain_boundary", c.uncertain()},
-         {"mean_peak_rebound_force_n", Num(c.mean_peak_rebound_force)},
-         {"mean_limit_margin", Num(c.mean_limit_margin)},
-         {"mean_latch_time_s", Num(c.mean_latch_time)}});
+    nlohmann::ordered_json cell = {
+        {"panel", c.panel},
+        {"vn_index", c.vn_index},
+        {"vt_index", c.vt_index},
+        {"normal_velocity", c.normal_velocity},
+        {"tangential_velocity", c.tangential_velocity},
+        {"n", c.n},
+        {"k", c.k},
+        {"counts", counts},
+        {"p_hat", Num(c.p_hat)},
+        {"wilson", {Num(c.wilson_lo), Num(c.wilson_hi)}},
+        {"jeffreys", {Num(c.jeffreys_lo), Num(c.jeffreys_hi)}},
+        {"dominant_failure",
+         c.has_failure ? nlohmann::ordered_json(std::string(sim::OutcomeName(c.dominant_failure)))
+                       : nlohmann::ordered_json()},
+        {"uncertain_boundary", c.uncertain()},
+        {"mean_peak_rebound_force_n", Num(c.mean_peak_rebound_force)},
+        {"mean_limit_margin", Num(c.mean_limit_margin)},
+        {"mean_latch_time_s", Num(c.mean_latch_time)}};
+    if (c.adaptive) {
+      cell["cell"] = c.key;
+      cell["depth"] = c.depth;
+      cell["interval"] = {Num(c.interval_lo), Num(c.interval_hi)};
+      cell["looks"] = c.looks;
+      cell["stop"] = c.stop;
+      cell["verdicts"] = c.verdicts;
+    }
+    return cell;
+  };
+  j["cells"] = nlohmann::ordered_json::array();
+  for (const CellStats& c : env.cells) j["cells"].push_back(cell_json(c));
+  if (env.adaptive) {
+    nlohmann::ordered_json a = AdaptiveJson(env);
+    a["refined"] = nlohmann::ordered_json::array();
+    for (const CellStats& c : env.refined) a["refined"].push_back(cell_json(c));
+    a["boundaries"] = BoundaryJson(env);
+    j["adaptive"] = std::move(a);
   }
   return WriteFile(path, j.dump(1) + "\n");
 }
@@ -275,6 +376,34 @@ StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov,
         return Status::Corruption(path + ": the sweep spec does not parse");
       }
     }
+    if (j.contains("adaptive")) {
+      const auto& a = j.at("adaptive");
+      env.adaptive = true;
+      env.levels = a.at("levels").get<std::vector<double>>();
+      env.confidence = a.at("confidence").get<double>();
+      env.rounds = a.at("rounds").get<uint32_t>();
+      env.trajectories = a.at("trajectories").get<uint64_t>();
+      env.budget = a.at("budget").get<uint64_t>();
+      env.depth = a.at("depth").get<uint32_t>();
+      for (const auto& c : a.at("refined")) {
+        CellStats s;
+        s.panel = c.at("panel").get<int>();
+        s.vn_index = c.at("vn_index").get<int>();
+        s.vt_index = c.at("vt_index").get<int>();
+        s.normal_velocity = c.at("normal_velocity").get<double>();
+        s.tangential_velocity = c.at("tangential_velocity").get<double>();
+        s.n = c.at("n").get<uint32_t>();
+        for (sim::Outcome o : sim::kAllOutcomes) {
+          s.counts[sim::OutcomeIndex(o)] = c.at("counts").at(std::string(sim::OutcomeName(o)));
+        }
+        s.mean_peak_rebound_force = JsonNum(c.at("mean_peak_rebound_force_n"));
+        s.mean_limit_margin = JsonNum(c.at("mean_limit_margin"));
+        s.mean_latch_time = JsonNum(c.at("mean_latch_time_s"));
+        ComputeStats(&s);
+        ReadAdaptiveCell(c, &s);
+        env.refined.push_back(std::move(s));
+      }
+    }
     for (const auto& p : j.at("panels")) {
       Panel panel;
       panel.configuration = p.at("configuration").get<std::string>();
@@ -300,6 +429,7 @@ StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov,
       s.mean_limit_margin = JsonNum(c.at("mean_limit_margin"));
       s.mean_latch_time = JsonNum(c.at("mean_latch_time_s"));
       ComputeStats(&s);
+      if (c.contains("interval")) ReadAdaptiveCell(c, &s);
       if (s.panel < 0 || s.panel >= static_cast<int>(env.panels.size())) {
         return Status::Corruption(path + ": a cell refers to a missing panel");
       }

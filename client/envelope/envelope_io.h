@@ -33,13 +33,17 @@ std::string ModelHash(const perch::v1::SweepSpec& resolved);
 
 /// The version of envelope.csv's columns, in its sidecar's "dc:conformsTo".
 inline constexpr const char* kEnvelopeCsvFormat = "perch.envelope.csv.v2";
+/// The same for adaptive sweeps: v2's columns, then depth, interval_lo/hi, looks, stop and a
+/// verdict column per level; refined points are rows after the grid cells.
+inline constexpr const char* kAdaptiveEnvelopeCsvFormat = "perch.envelope-adaptive.csv.v1";
 
 /// envelope.csv: a header and one row per cell; empty fields for missing values.
 Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path);
 /// The W3C CSVW metadata of the CSV called `csv_name` (beside it): format version, every
 /// column's datatype, unit and meaning, and the provenance.
+/// `env` (optional) adds an adaptive envelope's columns and settings.
 Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_name,
-                                const std::string& path);
+                                const std::string& path, const Envelope* env = nullptr);
 Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
                          const perch::v1::SweepSpec& resolved, const std::string& path);
 

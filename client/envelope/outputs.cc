@@ -107,7 +107,7 @@ Status WriteEnvelopeOutputs(const std::string& dir, const Envelope& env, const P
   PERCH_RETURN_IF_ERROR(MakeDirectories(dir));
   PERCH_RETURN_IF_ERROR(WriteEnvelopeCsv(env, prov, dir + "/envelope.csv"));
   PERCH_RETURN_IF_ERROR(
-      WriteEnvelopeCsvMetadata(prov, "envelope.csv", dir + "/envelope.csv-metadata.json"));
+      WriteEnvelopeCsvMetadata(prov, "envelope.csv", dir + "/envelope.csv-metadata.json", &env));
   PERCH_RETURN_IF_ERROR(WriteEnvelopeJson(env, prov, resolved, dir + "/envelope.json"));
   plot::PlotOptions options;
   options.title = prov.sweep_name + (prov.complete ? "" : " (incomplete)");

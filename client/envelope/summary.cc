@@ -126,10 +126,17 @@ std::string CellLines(const Envelope& env) {
                       c.normal_velocity, c.tangential_velocity);
       } else {
         const std::string failures = Failures(c);
-        std::snprintf(buf, sizeof(buf),
-                      "  v_n %.2f, v_t %.2f m/s: %u/%u perch = %.3f (95%% Wilson %.3f-%.3f)%s%s\n",
-                      c.normal_velocity, c.tangential_velocity, c.k, c.n, c.p_hat, c.wilson_lo,
-                      c.wilson_hi, failures.empty() ? "" : "; ", failures.c_str());
+        char interval[96];
+        if (c.adaptive) {
+          std::snprintf(interval, sizeof(interval), "%.0f%% confidence sequence %.3f-%.3f",
+                        100 * env.confidence, c.interval_lo, c.interval_hi);
+        } else {
+          std::snprintf(interval, sizeof(interval), "95%% Wilson %.3f-%.3f", c.wilson_lo,
+                        c.wilson_hi);
+        }
+        std::snprintf(buf, sizeof(buf), "  v_n %.2f, v_t %.2f m/s: %u/%u perch = %.3f (%s)%s%s\n",
+                      c.normal_velocity, c.tangential_velocity, c.k, c.n, c.p_hat, interval,
+                      failures.empty() ? "" : "; ", failures.c_str());
       }
       out += buf;
     }

@@ -479,6 +479,45 @@ void DrawPanel(cairo_t* cr, const Envelope& env, const PlotOptions& options, int
     }
   }
 
+  // Adaptive refinement: each refined point as a cell of its own size (the grid spacing
+  // halved per level of depth), centred on it, finer levels on top.
+  if (!env.refined.empty() && nvn > 0 && nvt > 0) {
+    std::vector<const CellStats*> refined;
+    for (const CellStats& c : env.refined) {
+      if (c.panel == p) refined.push_back(&c);
+    }
+    std::stable_sort(refined.begin(), refined.end(),
+                     [](const CellStats* a, const CellStats* b) { return a->depth < b->depth; });
+    auto spacing = [](const std::vector<double>& v, int index) {
+      if (v.size() < 2) return 0.0;
+      const size_t i = std::min(static_cast<size_t>(std::max(index, 0)), v.size() - 2);
+      return v[i + 1] - v[i];
+    };
+    for (const CellStats* c : refined) {
+      const double scale = std::ldexp(0.5, -c->depth);  // half the cell's width
+      const double hn = spacing(panel.normal_velocities, c->vn_index) * scale;
+      const double ht = spacing(panel.tangential_velocities, c->vt_index) * scale;
+      // An axis that is not swept keeps the grid cell's extent.
+      const double x0 = hn > 0 ? g.X(c->normal_velocity - hn) : g.X(g.vn_edges[0]);
+      const double x1 = hn > 0 ? g.X(c->normal_velocity + hn) : g.X(g.vn_edges[1]);
+      const double y0 = ht > 0 ? g.Y(c->tangential_velocity + ht) : g.Y(g.vt_edges[1]);
+      const double y1 = ht > 0 ? g.Y(c->tangential_velocity - ht) : g.Y(g.vt_edges[0]);
+      if (!Finite(x0, x1, y0, y1)) continue;
+      if (c->n == 0) {
+        HatchRect(cr, x0, y0, x1, y1);
+      } else {
+        SetColour(cr, Shade(OutcomeColour(c->dominant()), ShadeStrength(c->p_hat)));
+        RectPath(cr, x0, y0, x1, y1);
+        cairo_fill(cr);
+      }
+      RectPath(cr, x0, y0, x1, y1);
+      SetColour(cr, kWhite);
+      cairo_set_line_width(cr, 0.5);
+      cairo_stroke(cr);
+      if (c->uncertain()) UncertainMark(cr, x0, y0, x1, y1);
+    }
+  }
+
   // Base envelope's success boundary.
   if (options.base != nullptr) {
     if (const Panel* bp = MatchingBasePanel(*options.base, panel)) {

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "client/cli/model_loading.h"
+#include "client/envelope/adaptive_sequence.h"
 #include "common/config/yaml_proto.h"
 #include "common/util/paths.h"
 #include "worker/model/effects.h"
@@ -106,6 +107,13 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
     }
     return Where(source, layers.empty() ? YAML::Node() : NodeAt(layers.back().root, path));
   };
+  if (auto issue = envelope::CheckAdaptive(spec)) {
+    return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
+  }
+  // An adaptive sweep's samples per point come from its `adaptive` block.
+  if (spec.has_adaptive() && spec.samples_per_cell() == 0) {
+    spec.set_samples_per_cell(static_cast<int32_t>(envelope::SettingsOf(spec).max_samples));
+  }
   if (auto issue = runner::CheckSweep(spec, /*resolved=*/false)) {
     return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
   }

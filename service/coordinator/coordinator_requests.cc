@@ -66,6 +66,11 @@ StatusOr<std::string> Coordinator::Submit(const perch::v1::SubmitRequest& req) {
   if (auto issue = runner::CheckSweep(req.spec(), /*resolved=*/true)) {
     return Status::InvalidArgument(issue->path + ": " + issue->message);
   }
+  if (req.spec().has_adaptive()) {
+    // Refused rather than run uniformly: adaptive rounds are not driven by the service yet.
+    return Status::InvalidArgument(
+        "adaptive: adaptive sweeps are not run by the service yet; use `perch run`");
+  }
   StatusOr<std::shared_ptr<const runner::SweepProgram>> program =
       runner::SweepProgram::Make(req.spec());
   if (!program.ok()) return program.status();

@@ -27,9 +27,9 @@ StatusOr<std::shared_ptr<const SweepProgram>> SweepProgram::Make(
 
 JobRunner::JobRunner(std::shared_ptr<const SweepProgram> program) : program_(std::move(program)) {}
 
-sim::Result JobRunner::RunOne(uint32_t cell_index, uint32_t sample, sim::Scenario* scenario) {
+sim::Result JobRunner::RunAt(const CellInfo& cell, uint32_t cell_index, uint32_t sample,
+                             sim::Scenario* scenario) {
   const SweepProgram& p = *program_;
-  const CellInfo& cell = p.layout().cell(cell_index);
   const sim::Scenario sc = p.sampler().DrawScenario(cell, cell_index, sample);
   if (scenario) *scenario = sc;
   if (!p.sampler().has_uncertainty()) return simulator_.Run(p.compiled(cell.configuration), sc);

@@ -62,7 +62,15 @@ class JobRunner {
 
   /// Trajectory (cell, sample): draws its conditions and parameters, simulates it.
   /// Parameters that make the model inconsistent give a solver_error result.
-  sim::Result RunOne(uint32_t cell, uint32_t sample, sim::Scenario* scenario = nullptr);
+  sim::Result RunOne(uint32_t cell, uint32_t sample, sim::Scenario* scenario = nullptr) {
+    return RunAt(program_->layout().cell(cell), cell, sample, scenario);
+  }
+
+  /// Trajectory `sample` of a point that need not be a cell of the layout (adaptive
+  /// refinement, client/envelope/adaptive_plan.h): conditions and configuration from
+  /// `point`, every draw keyed by (seed, key, sample). RunOne(c, s) is RunAt(cell c, c, s).
+  sim::Result RunAt(const CellInfo& point, uint32_t key, uint32_t sample,
+                    sim::Scenario* scenario = nullptr);
 
   /// Runs the job's trajectories in (cell, sample) order, adding each to
   /// (*cells)[cell - job.cell_begin] (resized to the job's cells). Stops between

@@ -224,6 +224,66 @@ TEST(EnvelopePlotTest, CellColoursFollowDominantOutcome) {
   EXPECT_GT(absent.b, 250);
 }
 
+// Adaptive refinement: a refined point is drawn as a cell of its own size (half the grid
+// spacing per level of depth) centred on its coordinates, over the grid cells.
+TEST(EnvelopePlotTest, RefinedPointsAreDrawnAtTheirSize) {
+  Envelope env = MakeEnvelope();
+  env.adaptive = true;
+  env.levels = {0.5};
+  // Between vn index 2 and 3 (both 20/20 success) at v_t index 1: a pad_failure point at
+  // depth 1 (width 0.125 m/s), and one at depth 2 (width 0.0625) at v_t index 2.
+  auto refined = [&](double vn, int vt_index, int depth) {
+    CellStats c;
+    c.panel = 0;
+    c.vn_index = 2;
+    c.vt_index = vt_index;
+    c.normal_velocity = vn;
+    c.tangential_velocity = kVt[static_cast<size_t>(vt_index)];
+    c.counts[sim::OutcomeIndex(Outcome::kPadFailure)] = 20;
+    c.n = 20;
+    envelope::ComputeStats(&c);
+    c.adaptive = true;
+    c.depth = depth;
+    c.verdicts = {"below"};
+    env.refined.push_back(c);
+  };
+  refined(0.875, 1, 1);
+  refined(0.8125, 2, 2);
+  const PlotOptions options;
+  const std::string png = TempPath("envelope_refined.png");
+  ASSERT_TRUE(WriteEnvelopePlots(env, options, "", png).ok());
+  Image image(png);
+  ASSERT_TRUE(image.ok());
+  auto is_red = [&](double vn, double vt) {
+    const auto [x, y] = Pixel(env, options, 0, vn, vt);
+    const Rgb8 c = image.At(x, y);
+    return c.r > c.b + 80;
+  };
+  auto is_blue = [&](double vn, double vt) {
+    const auto [x, y] = Pixel(env, options, 0, vn, vt);
+    const Rgb8 c = image.At(x, y);
+    return c.b > c.r + 80;
+  };
+  // Depth 1: red within 0.0625 of 0.875 (along v_n) and 0.125 (along v_t), blue beyond;
+  // depth 2: within 0.03125 and 0.0625.
+  EXPECT_TRUE(is_red(0.875, kVt[1]));
+  EXPECT_TRUE(is_red(0.875 + 0.05, kVt[1] + 0.1));
+  EXPECT_TRUE(is_red(0.875 - 0.05, kVt[1] - 0.1));
+  EXPECT_TRUE(is_blue(0.875 + 0.08, kVt[1]));
+  EXPECT_TRUE(is_blue(0.875 - 0.08, kVt[1]));
+  EXPECT_TRUE(is_blue(0.875, kVt[1] + 0.15));
+  EXPECT_TRUE(is_red(0.8125, kVt[2]));
+  EXPECT_TRUE(is_red(0.8125 + 0.025, kVt[2] + 0.05));
+  EXPECT_TRUE(is_blue(0.8125 + 0.045, kVt[2]));
+  EXPECT_TRUE(is_blue(0.8125, kVt[2] + 0.09));
+  // Without the refined points the same places are the grid cells' blue.
+  env.refined.clear();
+  ASSERT_TRUE(WriteEnvelopePlots(env, options, "", png).ok());
+  Image plain(png);
+  const auto [x, y] = Pixel(env, options, 0, 0.875, kVt[1]);
+  EXPECT_GT(plain.At(x, y).b, plain.At(x, y).r + 80);
+}
+
 TEST(EnvelopePlotTest, NonexistentDirectoryNamesThePath) {
   const Envelope env = MakeEnvelope();
   const std::string dir = TempPath("no/such/directory");

@@ -1,0 +1,98 @@
+#include "client/envelope/adaptive_run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <mutex>
+#include <thread>
+
+namespace perch::envelope {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr uint32_t kChunk = 64;
+
+struct Chunk {
+  uint32_t point, sample_begin, sample_end;
+};
+
+}  // namespace
+
+AdaptiveRunResult RunAdaptively(std::shared_ptr<const runner::SweepProgram> program,
+                                AdaptivePlan* plan, const AdaptiveRunOptions& options) {
+  AdaptiveRunResult result;
+  const auto start = Clock::now();
+  auto progress = [&](uint64_t done, uint64_t total) {
+    AdaptiveProgress p;
+    p.round = plan->rounds();
+    p.points = static_cast<uint32_t>(plan->points().size());
+    p.open_points = plan->open_points();
+    p.used = plan->used() + done;
+    p.budget = plan->settings().budget;
+    p.round_done = done;
+    p.round_total = total;
+    p.elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
+    return p;
+  };
+  const int threads = std::max(1, options.threads);
+  bool stopped = false;
+  while (!stopped) {
+    const std::vector<SampleRequest> requests = plan->BeginRound();
+    if (requests.empty()) break;
+    std::vector<Chunk> chunks;
+    uint64_t total = 0;
+    for (const SampleRequest& r : requests) {
+      for (uint32_t s = r.sample_begin; s < r.sample_end; s += kChunk) {
+        chunks.push_back({r.point, s, std::min(r.sample_end, s + kChunk)});
+      }
+      total += r.samples();
+    }
+    std::vector<runner::CellAggregate> results(chunks.size());
+    std::atomic<size_t> next{0};
+    std::atomic<uint64_t> done{0};
+    std::atomic<bool> interrupted{false};
+    std::mutex mu;  // serialises on_progress
+    auto last = Clock::now();
+    auto worker = [&] {
+      runner::JobRunner runner(program);
+      for (;;) {
+        if (options.stop && options.stop->load()) {
+          interrupted = true;
+          return;
+        }
+        const size_t index = next.fetch_add(1);
+        if (index >= chunks.size()) return;
+        const Chunk& c = chunks[index];
+        const AdaptivePoint& point = plan->points()[c.point];
+        for (uint32_t s = c.sample_begin; s < c.sample_end; ++s) {
+          results[index].Add(runner.RunAt(point.info, point.key, s));
+        }
+        done += c.sample_end - c.sample_begin;
+        if (options.on_progress) {
+          std::lock_guard<std::mutex> lock(mu);
+          const auto now = Clock::now();
+          if (std::chrono::duration<double>(now - last).count() >= options.progress_interval_s) {
+            last = now;
+            options.on_progress(progress(done.load(), total));
+          }
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
+    worker();
+    for (auto& t : pool) t.join();
+    if (interrupted) {
+      stopped = true;
+      break;
+    }
+    for (size_t i = 0; i < chunks.size(); ++i) plan->Add(chunks[i].point, results[i]);
+    plan->EndRound();
+    if (options.on_progress) options.on_progress(progress(0, 0));
+  }
+  result.complete = !stopped && plan->done();
+  result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  result.progress = progress(0, 0);
+  return result;
+}
+
+}  // namespace perch::envelope
