@@ -7,14 +7,18 @@
 //     Prints ADAPTIVE.md's Markdown tables.
 //
 //   build/bin/perch-bench-adaptive envelope [--sweep FILE] [--truth-samples 1000]
-//       [--uniform-samples 200] [--threads 2] [--max-samples 200] [--budget B] [--depth 2]
+//       [--uniform-samples 200] [--threads 2] [--max-samples N] [--budget B] [--depth D]
+//       [--vn-count N --vt-count M: the same ranges on a coarser grid]
+//     (adaptive settings: the sweep's `adaptive:` block, else max_samples = --uniform-samples,
+//     no budget, depth 2)
 //     Ground truth (every grid point with --truth-samples under an independent seed, plus
-//     the three points at 1/4 spacing along v_n in every grid segment near the truth's
-//     p = 0.5 boundary) against uniform sampling (--uniform-samples per point) and the
+//     the three points at 1/4 spacing in every grid segment, along v_n and v_t, near the
+//     truth's p = 0.5 boundary) against uniform sampling (--uniform-samples per point) and the
 //     adaptive rule with stopping only (depth 0), stopping + refinement (--depth), and
 //     stopping + refinement at the uniform run's budget. Per estimator: trajectories,
-//     misclassified grid points (side of 0.5 against the truth's), and the distance of its
-//     p = 0.5 crossings along v_n (on every grid row) from the truth's, in grid spacings.
+//     misclassified grid points (side of 0.5 against the truth's), and the distance from each
+//     point of the truth's p = 0.5 contour (where p crosses 0.5 between neighbours of a row
+//     or column, interpolated) to the estimate's contour, in grid spacings per axis.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -80,67 +84,64 @@ int Coverage(int argc, char** argv) {
 struct Point {
   uint32_t panel;
   double vn, vt;
-  double p;    // estimate
-  bool above;  // classification against 0.5
+  double p;          // estimate
+  bool above;        // classification against 0.5
+  bool sure = true;  // (truth) its 95% Wilson interval excludes 0.5
 };
 
-// Crossings of 0.5 along v_n on each (panel, v_t) row: key (panel, vt, rising) -> positions.
-using Crossings = std::map<std::tuple<uint32_t, double, bool>, std::vector<double>>;
+// Where p crosses 0.5 between neighbouring points of a row (along v_n) or a column (along
+// v_t), linearly interpolated: the p = 0.5 contour as points, in grid-spacing units.
+struct Crossing {
+  uint32_t panel;
+  double x, y;  // v_n / spacing_vn, v_t / spacing_vt
+  bool sure;    // between two points each sure of its side
+};
 
-Crossings RowCrossings(const std::vector<Point>& points) {
-  std::map<std::pair<uint32_t, double>, std::vector<const Point*>> rows;
-  for (const Point& p : points) rows[{p.panel, p.vt}].push_back(&p);
-  Crossings out;
-  for (auto& [key, row] : rows) {
-    std::sort(row.begin(), row.end(), [](const Point* a, const Point* b) { return a->vn < b->vn; });
-    for (size_t i = 0; i + 1 < row.size(); ++i) {
-      const Point& a = *row[i];
-      const Point& b = *row[i + 1];
-      if (a.above == b.above) continue;
-      double t = 0.5;
-      if (a.p != b.p) t = std::clamp((0.5 - a.p) / (b.p - a.p), 0.0, 1.0);
-      out[{key.first, key.second, b.above}].push_back(a.vn + t * (b.vn - a.vn));
+std::vector<Crossing> ContourPoints(const std::vector<Point>& points, double hn, double ht) {
+  std::vector<Crossing> out;
+  for (int along_vn = 1; along_vn >= 0; --along_vn) {
+    std::map<std::pair<uint32_t, double>, std::vector<const Point*>> lines;
+    for (const Point& p : points) lines[{p.panel, along_vn ? p.vt : p.vn}].push_back(&p);
+    for (auto& [key, line] : lines) {
+      auto pos = [&](const Point* q) { return along_vn ? q->vn : q->vt; };
+      std::sort(line.begin(), line.end(),
+                [&](const Point* a, const Point* b) { return pos(a) < pos(b); });
+      for (size_t i = 0; i + 1 < line.size(); ++i) {
+        const Point& a = *line[i];
+        const Point& b = *line[i + 1];
+        if (a.above == b.above) continue;
+        double t = 0.5;
+        if (a.p != b.p) t = std::clamp((0.5 - a.p) / (b.p - a.p), 0.0, 1.0);
+        const double x = pos(&a) + t * (pos(&b) - pos(&a));
+        const double vn = along_vn ? x : key.second, vt = along_vn ? key.second : x;
+        out.push_back({key.first, vn / hn, vt / ht, a.sure && b.sure});
+      }
     }
   }
   return out;
 }
 
 struct BoundaryScore {
-  double mean = 0, median = 0, p90 = 0;  // |distance| in grid spacings
-  int matched = 0, missed = 0, spurious = 0;
+  double mean = 0, median = 0, p90 = 0;  // distance in grid spacings (per-axis units)
+  int truth_points = 0, spurious = 0;
 };
 
-// For every truth crossing, the nearest estimator crossing of the same row and direction.
-BoundaryScore ScoreBoundary(const Crossings& truth, const Crossings& est, double spacing,
-                            const std::vector<double>& grid_rows) {
+// For every point of the truth's contour, the distance to the nearest point of the
+// estimator's contour in the same panel; spurious: estimator points more than one spacing
+// from every truth point.
+BoundaryScore ScoreBoundary(const std::vector<Crossing>& truth, const std::vector<Crossing>& est) {
+  auto nearest = [](const Crossing& c, const std::vector<Crossing>& set) {
+    double best = 1e9;
+    for (const Crossing& o : set) {
+      if (o.panel == c.panel) best = std::min(best, std::hypot(o.x - c.x, o.y - c.y));
+    }
+    return best;
+  };
   BoundaryScore s;
   std::vector<double> d;
-  for (const auto& [key, xs] : truth) {
-    if (std::find(grid_rows.begin(), grid_rows.end(), std::get<1>(key)) == grid_rows.end()) {
-      continue;
-    }
-    auto it = est.find(key);
-    for (double x : xs) {
-      if (it == est.end() || it->second.empty()) {
-        ++s.missed;
-        continue;
-      }
-      double best = 1e9;
-      for (double y : it->second) best = std::min(best, std::fabs(y - x));
-      d.push_back(best / spacing);
-    }
-  }
-  for (const auto& [key, ys] : est) {
-    auto it = truth.find(key);
-    for (double y : ys) {
-      double best = 1e9;
-      if (it != truth.end()) {
-        for (double x : it->second) best = std::min(best, std::fabs(y - x));
-      }
-      if (best > spacing) ++s.spurious;
-    }
-  }
-  s.matched = static_cast<int>(d.size());
+  for (const Crossing& c : truth) d.push_back(nearest(c, est));
+  for (const Crossing& c : est) s.spurious += nearest(c, truth) > 1.0;
+  s.truth_points = static_cast<int>(d.size());
   if (!d.empty()) {
     std::sort(d.begin(), d.end());
     double sum = 0;
@@ -187,11 +188,21 @@ int EnvelopeComparison(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", spec.status().message().c_str());
     return 2;
   }
+  // The sweep's own adaptive settings (defaults if it has none: max_samples = the uniform
+  // n, no budget), each overridable.
   AdaptiveSettings base = envelope::SettingsOf(*spec);
-  base.max_samples = std::stoul(Arg(argc, argv, "--max-samples", std::to_string(uniform_n)));
-  base.depth = std::stoul(Arg(argc, argv, "--depth", "2"));
-  base.budget = std::stoull(Arg(argc, argv, "--budget", "0"));
+  if (!spec->has_adaptive()) base.max_samples = uniform_n;
+  base.max_samples = std::stoul(Arg(argc, argv, "--max-samples", std::to_string(base.max_samples)));
+  base.depth = std::stoul(Arg(argc, argv, "--depth", std::to_string(base.depth)));
+  base.budget = std::stoull(Arg(argc, argv, "--budget", std::to_string(base.budget)));
   spec->clear_adaptive();
+  // A coarser grid over the same ranges, for reduced runs on a busy machine.
+  if (const std::string c = Arg(argc, argv, "--vn-count", ""); !c.empty()) {
+    spec->mutable_normal_velocity()->set_count(std::stoi(c));
+  }
+  if (const std::string c = Arg(argc, argv, "--vt-count", ""); !c.empty()) {
+    spec->mutable_tangential_velocity()->set_count(std::stoi(c));
+  }
 
   perch::v1::SweepSpec uniform_spec = *spec;
   uniform_spec.set_samples_per_cell(static_cast<int32_t>(uniform_n));
@@ -208,6 +219,7 @@ int EnvelopeComparison(int argc, char** argv) {
   const std::vector<double>& vn = layout.normal_velocities();
   const std::vector<double>& vt = layout.tangential_velocities();
   const double spacing = vn.size() > 1 ? vn[1] - vn[0] : 1.0;
+  const double spacing_vt = vt.size() > 1 ? vt[1] - vt[0] : 1.0;
 
   // Truth on the grid.
   runner::LocalRunOptions lo;
@@ -220,20 +232,30 @@ int EnvelopeComparison(int argc, char** argv) {
     truth.push_back({ci.panel, ci.normal_velocity, ci.tangential_velocity, PHat(truth_grid[c]),
                      PHat(truth_grid[c]) >= 0.5});
   }
-  // The truth's 4x finer points along v_n where its boundary is.
+  // The truth's 4x finer points (along v_n and along v_t) where its boundary is.
   std::vector<runner::CellInfo> fine;
   std::vector<uint32_t> keys;
+  const uint32_t nvn = static_cast<uint32_t>(vn.size());
   for (uint32_t c = 0; c < layout.num_cells(); ++c) {
     const auto& ci = layout.cell(c);
-    if (ci.vn_index + 1 >= vn.size()) continue;
-    const double pa = PHat(truth_grid[c]), pb = PHat(truth_grid[c + 1]);
-    const bool near = (pa >= 0.5) != (pb >= 0.5) || (pa > 0.2 && pa < 0.8);
-    if (!near) continue;
-    for (int q = 1; q < 4; ++q) {
-      runner::CellInfo f = ci;
-      f.normal_velocity = vn[ci.vn_index] + (vn[ci.vn_index + 1] - vn[ci.vn_index]) * q / 4.0;
-      fine.push_back(f);
-      keys.push_back(layout.num_cells() + static_cast<uint32_t>(keys.size()));
+    for (int axis = 0; axis < 2; ++axis) {
+      const bool along_vn = axis == 0;
+      if (along_vn ? ci.vn_index + 1 >= vn.size() : ci.vt_index + 1 >= vt.size()) continue;
+      const uint32_t next = along_vn ? c + 1 : c + nvn;
+      const double pa = PHat(truth_grid[c]), pb = PHat(truth_grid[next]);
+      const bool near = (pa >= 0.5) != (pb >= 0.5) || (pa > 0.2 && pa < 0.8);
+      if (!near) continue;
+      for (int q = 1; q < 4; ++q) {
+        runner::CellInfo f = ci;
+        if (along_vn) {
+          f.normal_velocity = vn[ci.vn_index] + (vn[ci.vn_index + 1] - vn[ci.vn_index]) * q / 4.0;
+        } else {
+          f.tangential_velocity =
+              vt[ci.vt_index] + (vt[ci.vt_index + 1] - vt[ci.vt_index]) * q / 4.0;
+        }
+        fine.push_back(f);
+        keys.push_back(layout.num_cells() + static_cast<uint32_t>(keys.size()));
+      }
     }
   }
   const auto fine_results = RunPoints(*truth_program, fine, keys, truth_n, threads);
@@ -242,7 +264,19 @@ int EnvelopeComparison(int argc, char** argv) {
     truth.push_back(
         {fine[i].panel, fine[i].normal_velocity, fine[i].tangential_velocity, p, p >= 0.5});
   }
-  const Crossings truth_x = RowCrossings(truth);
+  // A truth point is sure of its side when its 95% Wilson interval excludes 0.5.
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const runner::CellAggregate& a =
+        i < layout.num_cells() ? truth_grid[i] : fine_results[i - layout.num_cells()];
+    double wlo = 0, whi = 0;
+    envelope::WilsonInterval(a.counts[0], a.n, &wlo, &whi);
+    truth[i].sure = !(wlo < 0.5 && whi > 0.5);
+  }
+  const std::vector<Crossing> truth_x = ContourPoints(truth, spacing, spacing_vt);
+  std::vector<Crossing> truth_sure;
+  for (const Crossing& c : truth_x) {
+    if (c.sure) truth_sure.push_back(c);
+  }
   const uint64_t truth_traj =
       static_cast<uint64_t>(layout.num_cells()) * truth_n + fine.size() * truth_n;
   // Truth points whose own 95% Wilson interval straddles 0.5: their side is not known.
@@ -256,17 +290,18 @@ int EnvelopeComparison(int argc, char** argv) {
   }
 
   std::printf(
-      "sweep %s: %u grid points, grid spacing %.3f m/s along v_n; truth %u samples "
-      "per point (independent seed) + %zu points at 1/4 spacing = %llu trajectories; "
-      "%d truth points straddle 0.5 (95%% Wilson)\n\n",
-      spec->name().c_str(), layout.num_cells(), spacing, truth_n, fine.size(),
-      static_cast<unsigned long long>(truth_traj), n_ambiguous);
+      "sweep %s: %u grid points, grid spacing %.3f m/s along v_n, %.3f along v_t; truth %u "
+      "samples per point (independent seed) + %zu points at 1/4 spacing along v_n and v_t near "
+      "its boundary = %llu trajectories, %zu contour points (%zu between points sure of their "
+      "side); %d grid points of the truth straddle 0.5 (95%% Wilson)\n\n",
+      spec->name().c_str(), layout.num_cells(), spacing, spacing_vt, truth_n, fine.size(),
+      static_cast<unsigned long long>(truth_traj), truth_x.size(), truth_sure.size(), n_ambiguous);
   std::printf(
       "| estimator | trajectories | share of uniform | misclassified grid points | "
-      "excluding truth-ambiguous | boundary crossings matched / missed / spurious | "
-      "distance to truth, mean / median / p90 (grid spacings) |\n"
-      "|---|---|---|---|---|---|---|\n");
-  std::vector<double> grid_rows(vt.begin(), vt.end());
+      "excluding truth-ambiguous | distance from the truth's sure contour points to the "
+      "estimate's contour, mean / median / p90 (grid spacings) | the same over all truth "
+      "contour points | estimate's contour points > 1 spacing from the truth's |\n"
+      "|---|---|---|---|---|---|---|---|\n");
   const uint64_t uniform_traj = static_cast<uint64_t>(layout.num_cells()) * uniform_n;
   auto report = [&](const char* name, const std::vector<Point>& grid_points,
                     const std::vector<Point>& all_points, uint64_t traj) {
@@ -277,10 +312,12 @@ int EnvelopeComparison(int argc, char** argv) {
         wrong_clear += !ambiguous[c];
       }
     }
-    const BoundaryScore b = ScoreBoundary(truth_x, RowCrossings(all_points), spacing, grid_rows);
-    std::printf("| %s | %llu | %.1f%% | %d | %d | %d / %d / %d | %.3f / %.3f / %.3f |\n", name,
-                static_cast<unsigned long long>(traj), 100.0 * traj / uniform_traj, wrong,
-                wrong_clear, b.matched, b.missed, b.spurious, b.mean, b.median, b.p90);
+    const std::vector<Crossing> est = ContourPoints(all_points, spacing, spacing_vt);
+    const BoundaryScore b = ScoreBoundary(truth_sure, est);
+    const BoundaryScore all = ScoreBoundary(truth_x, est);
+    std::printf("| %s | %llu | %.1f%% | %d | %d | %.3f / %.3f / %.3f | %.3f / %.3f / %.3f | %d |\n",
+                name, static_cast<unsigned long long>(traj), 100.0 * traj / uniform_traj, wrong,
+                wrong_clear, b.mean, b.median, b.p90, all.mean, all.median, all.p90, all.spurious);
     std::fflush(stdout);
   };
 
@@ -329,7 +366,14 @@ int EnvelopeComparison(int argc, char** argv) {
   stop_only.budget = 0;
   adaptive("adaptive: stopping only", stop_only);
   AdaptiveSettings refine = base;
-  adaptive("adaptive: stopping + refinement", refine);
+  refine.budget = 0;
+  adaptive("adaptive: stopping + refinement, no budget", refine);
+  if (base.budget > 0) {
+    char name[96];
+    std::snprintf(name, sizeof(name), "adaptive: stopping + refinement, budget %llu",
+                  static_cast<unsigned long long>(base.budget));
+    adaptive(name, base);
+  }
   AdaptiveSettings equal = base;
   equal.budget = uniform_traj;
   equal.max_samples = std::max<uint32_t>(base.max_samples, truth_n);

@@ -298,11 +298,19 @@ int RunSweep(const RunOptions& o) {
     auto state = ReadRunState(o.resume_dir);
     if (!state.ok()) {
       envelope::Provenance prov;
-      if (state.status().code() == Status::Code::kNotFound &&
-          envelope::ReadEnvelopeJson(o.resume_dir + "/envelope.json", &prov).ok() &&
-          prov.complete) {
-        std::printf("%s: already complete, nothing to resume\n", o.resume_dir.c_str());
-        return 0;
+      if (state.status().code() == Status::Code::kNotFound) {
+        auto env = envelope::ReadEnvelopeJson(o.resume_dir + "/envelope.json", &prov);
+        if (env.ok() && prov.complete) {
+          std::printf("%s: already complete, nothing to resume\n", o.resume_dir.c_str());
+          return 0;
+        }
+        if (env.ok() && env->adaptive) {
+          return Fail(2, Status::InvalidArgument(
+                             o.resume_dir +
+                             " holds an interrupted adaptive run, which cannot be resumed yet "
+                             "(it keeps the rounds done); run the sweep again with --out " +
+                             o.resume_dir + " to start it over"));
+        }
       }
       return Fail(2, state.status());
     }

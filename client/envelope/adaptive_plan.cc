@@ -133,18 +133,39 @@ std::vector<uint32_t> AdaptivePlan::Corners(const Square& s) const {
 std::vector<SampleRequest> AdaptivePlan::BeginRound() {
   std::vector<SampleRequest> requests;
   in_round_.assign(points_.size(), 0);
-  uint64_t left = settings_.budget > used_ ? settings_.budget - used_ : 0;
+  std::vector<uint64_t> want(points_.size(), 0);
+  uint64_t total = 0;
+  for (uint32_t i = 0; i < points_.size(); ++i) {
+    const AdaptivePoint& p = points_[i];
+    if (p.stop != StopReason::kRunning) continue;
+    want[i] = NextLook(p.n(), settings_) - p.n();
+    total += want[i];
+  }
+  // A budget that cannot serve the whole round shares what is left in proportion to each
+  // point's request (rounded down, the remainder one sample each in point order), so no
+  // part of the sweep is starved for being late in point order.
+  const uint64_t left = settings_.budget > used_ ? settings_.budget - used_ : 0;
+  if (settings_.budget > 0 && total > left) {
+    uint64_t given = 0;
+    std::vector<uint64_t> share(points_.size(), 0);
+    for (uint32_t i = 0; i < points_.size(); ++i) {
+      share[i] = static_cast<uint64_t>((static_cast<unsigned __int128>(want[i]) * left) /
+                                       static_cast<unsigned __int128>(total));
+      given += share[i];
+    }
+    for (uint32_t i = 0; i < points_.size() && given < left; ++i) {
+      if (share[i] < want[i]) ++share[i], ++given;
+    }
+    want = std::move(share);
+  }
   for (uint32_t i = 0; i < points_.size(); ++i) {
     AdaptivePoint& p = points_[i];
     if (p.stop != StopReason::kRunning) continue;
-    uint32_t want = NextLook(p.n(), settings_) - p.n();
-    if (settings_.budget > 0) want = static_cast<uint32_t>(std::min<uint64_t>(want, left));
-    if (want == 0) {
+    if (want[i] == 0) {
       p.stop = StopReason::kBudget;
       continue;
     }
-    left -= std::min<uint64_t>(left, want);
-    requests.push_back({i, p.n(), p.n() + want});
+    requests.push_back({i, p.n(), p.n() + static_cast<uint32_t>(want[i])});
     in_round_[i] = 1;
   }
   return requests;

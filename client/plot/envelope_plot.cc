@@ -579,7 +579,7 @@ void DrawPanel(cairo_t* cr, const Envelope& env, const PlotOptions& options, int
   }
 }
 
-void DrawLegend(cairo_t* cr, const PlotOptions& options) {
+void DrawLegend(cairo_t* cr, const PlotOptions& options, bool adaptive) {
   const double x = kLegendLeft, sw = 18, sh = 12;  // swatch size
   const double tx = x + sw + 8;                    // label column
   double y = TopBand(options) + kLabelBand;
@@ -636,7 +636,9 @@ void DrawLegend(cairo_t* cr, const PlotOptions& options) {
   cairo_fill(cr);
   UncertainMark(cr, x, swatch_top(y) - 2, x + sw, swatch_top(y) + sh + 2);
   SetColour(cr, kInk);
-  Text(cr, tx, y + 14, "uncertain: 95% CI contains 0.5", kFontLegend);
+  Text(cr, tx, y + 14,
+       adaptive ? "uncertain: valid interval contains a level" : "uncertain: 95% CI contains 0.5",
+       kFontLegend);
   y += kLegendRow;
 
   HatchRect(cr, x, swatch_top(y) - 2, x + sw, swatch_top(y) + sh + 2);
@@ -698,7 +700,7 @@ void DrawFigure(cairo_t* cr, const Envelope& env, const PlotOptions& options) {
     cairo_restore(cr);
   }
   cairo_save(cr);
-  DrawLegend(cr, options);
+  DrawLegend(cr, options, env.adaptive);
   cairo_restore(cr);
 }
 

@@ -127,6 +127,22 @@ rows = list(csv.DictReader(open(sys.argv[1] + "/envelope.csv")))
 assert min(int(r["n"]) for r in rows) == 10 and max(int(r["n"]) for r in rows) <= 1000
 PY
 
+# --- Ctrl-C: the rounds done are written, marked incomplete; --resume says it cannot ----
+"$perch" run "$src/client/examples/vertical-wall.yaml" --adaptive --out "$tmp/int" --threads 1 --quiet >/dev/null &
+pid=$!
+sleep 1.5
+kill -INT $pid
+wait $pid; code=$?
+/usr/bin/python3 - "$tmp/int" "$code" <<'PY' && ok "interrupted adaptive run: exit 130, partial envelope" || fail "interrupted adaptive run (exit $code)"
+import json, sys
+assert sys.argv[2] == "130", sys.argv[2]
+env = json.load(open(sys.argv[1] + "/envelope.json"))
+assert env["provenance"]["complete"] is False
+assert any(c["stop"] == "running" for c in env["cells"]), "nothing left running"
+PY
+out=$("$perch" run --resume "$tmp/int" 2>&1); code=$?
+[ "$code" = 2 ] && echo "$out" | grep -q "adaptive run, which cannot be resumed" && ok "--resume of an adaptive run refused" || fail "--resume adaptive: $code $out"
+
 # --- bad adaptive blocks: file:line, exit 2, nothing written ---------------------------
 bad() {  # NAME YAML-BLOCK EXPECTED-TEXT
   printf 'extends: %s\nname: bad\n%s\n' "$tmp/small.yaml" "$2" >"$tmp/$1.yaml"
