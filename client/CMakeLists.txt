@@ -12,6 +12,7 @@ target_link_libraries(perch_envelope PUBLIC perch_runner Boost::headers nlohmann
 # Envelope figures drawn with cairo (SVG and PNG).
 add_library(perch_plot STATIC
   plot/envelope_plot.cc
+  plot/label_placement.cc
 )
 target_include_directories(perch_plot PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_plot PUBLIC perch_envelope perch_common PkgConfig::CAIRO)
@@ -19,6 +20,7 @@ target_link_libraries(perch_plot PUBLIC perch_envelope perch_common PkgConfig::C
 # The model-discrepancy workflow: designs, synthetic trials, prediction, fits, reports.
 find_package(NLopt 2.7 CONFIG REQUIRED HINTS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/nlopt_cxx)
 add_library(perch_calibration STATIC
+  calibration/base_shifts.cc
   calibration/calibrate.cc
   calibration/campaign.cc
   calibration/held_out.cc

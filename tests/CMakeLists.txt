@@ -27,6 +27,7 @@ perch_test(sweep_loader_test SOURCES client/sweep/sweep_loader_test.cc LIBS perc
 perch_test(envelope_test SOURCES client/envelope/envelope_test.cc LIBS perch_envelope)
 perch_test(summary_test SOURCES client/envelope/summary_test.cc LIBS perch_envelope)
 perch_test(envelope_plot_test SOURCES client/plot/envelope_plot_test.cc LIBS perch_plot)
+perch_test(label_placement_test SOURCES client/plot/label_placement_test.cc LIBS perch_plot)
 perch_test(effects_test SOURCES worker/model/effects_test.cc LIBS perch_cli_lib)
 perch_test(likelihood_test SOURCES client/calibration/likelihood_test.cc LIBS perch_calibration)
 perch_test(traces_test SOURCES client/calibration/traces_test.cc LIBS perch_calibration)

@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "client/plot/label_placement.h"
 #include "common/util/atomic_file.h"
 
 namespace perch::plot {
@@ -514,16 +515,21 @@ void DrawPanel(cairo_t* cr, const Envelope& env, const PlotOptions& options, int
   Text(cr, 0, 0, "tangential velocity v_t [m/s]", kFontAxis, 0.5);
   cairo_restore(cr);
 
-  // Measured trials.
+  // Measured trials: every marker first, then the labels where they cover no marker and
+  // no other label (label_placement.h).
+  std::vector<LabelDisc> discs;
+  std::vector<LabelRequest> requests;
+  std::vector<std::string> texts;
   for (const MeasuredPoint& m : options.measured) {
     if (PanelOfConfiguration(env, m.configuration) != p) continue;
     const double x = g.X(m.normal_velocity), y = g.Y(m.tangential_velocity);
     if (!std::isfinite(x) || !std::isfinite(y)) continue;
-    if (std::isfinite(m.residual)) ResidualRing(cr, x, y, m.residual);
+    const bool ring = std::isfinite(m.residual);
+    if (ring) ResidualRing(cr, x, y, m.residual);
     MeasuredMarker(cr, x, y, m.k, m.n);
-    // "k/n" right of the marker, or left of it where it would cross the frame.
+    discs.push_back({x, y, kMarkerRadius + (ring ? 4.0 : 0.0) + 1});
     std::string label = std::to_string(m.k) + "/" + std::to_string(m.n);
-    if (std::isfinite(m.residual)) {
+    if (ring) {
       // Discrepancy maps: the wedge already shows k/n; label only real disagreements
       // (|r| >= 2) with the residual, so dense campaigns stay readable.
       char r[16];
@@ -531,13 +537,13 @@ void DrawPanel(cairo_t* cr, const Envelope& env, const PlotOptions& options, int
       label = std::fabs(m.residual) >= 2 ? r : "";
     }
     if (label.empty()) continue;
-    const double gap = kMarkerRadius + 3;
-    if (x + gap + BoldTextWidth(cr, label, kFontTicks) > g.right - 2) {
-      HaloText(cr, x - gap, y + 4, label, kFontTicks, 1);
-    } else {
-      HaloText(cr, x + gap, y + 4, label, kFontTicks);
-    }
+    requests.push_back({static_cast<int>(discs.size()) - 1, BoldTextWidth(cr, label, kFontTicks)});
+    texts.push_back(std::move(label));
   }
+  const auto placed =
+      PlaceLabels(discs, requests, {g.left + 1, g.top + 1, g.right - 1, g.bottom - 1});
+  for (size_t i = 0; i < placed.size(); ++i)
+    HaloText(cr, placed[i].x, placed[i].y, texts[i], kFontTicks, placed[i].align);
 }
 
 void DrawLegend(cairo_t* cr, const PlotOptions& options) {
