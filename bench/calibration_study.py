@@ -109,6 +109,7 @@ def run_case(case, seed, work, samples, threads, coverage):
          if cal["verdict"] == "ambiguous" else None, "model_fits": cal.get("model_fits"),
          "gap_before": cal["gap_before"], "gap_after": cal["gap_after"],
          "share": cal.get("share_explained"), "seconds": seconds,
+         "base_shifts": [f"{b['name']} x{b['factor']:.2f}" for b in cal.get("base_shifts", [])],
          "trajectories": cal.get("trajectories")}
     if case.get("effect"):
         r["correct"] = bool(named) and named[0] == case["effect"]

@@ -10,6 +10,7 @@
 #include <optional>
 #include <set>
 
+#include "client/calibration/base_shifts.h"
 #include "client/calibration/campaign.h"
 #include "client/calibration/fit.h"
 #include "client/calibration/held_out.h"
@@ -133,50 +134,94 @@ struct Verdict {
   std::vector<const Scored*> rivals;  // the ambiguous step's
 };
 
+// "foam.damping x1.32" for base shift `item` of `s` (base_shifts.h).
+std::string ShiftText(const Scored& s, const std::string& item) {
+  const auto& ps = s.candidate.params;
+  for (size_t i = 0; i < ps.size(); ++i)
+    if (ps[i].name == item)
+      return item.substr(sizeof(kBaseShiftPrefix) - 1) + " x" + Fmt("%.2f", s.fit.values[i]);
+  return item;
+}
+
 // `explains`: when no effect beats a baseline that does not fit, the first step's
 // candidates that would make the model fit (bootstrap p >= alpha) although none wins by the
 // margin a name needs: what the data can honestly support is "a discrepancy, one of these".
+// Base shifts (base_shifts.h) that win are a recalibrated base model, never a name: a
+// campaign explained by them alone is `base_model_off`.
 Verdict Decide(const Scored& baseline, const std::vector<Step>& steps, double alpha,
                const std::vector<const Scored*>& explains) {
   Verdict v;
   v.final = &baseline;
-  std::vector<std::string> names;
-  double share = 0;
+  std::vector<std::string> names, shifts;
+  double share = 0, shift_share = 0;
   for (const auto& st : steps) {
     if (st.outcome != "added") continue;
     v.final = &st.tried[static_cast<size_t>(st.added)];
-    names.push_back(v.final->candidate.newest());
-    share += st.share;
+    const std::string item = v.final->candidate.newest();
+    if (IsBaseShift(item)) {
+      shifts.push_back(ShiftText(*v.final, item));
+      shift_share += st.share;
+    } else {
+      names.push_back(item);
+      share += st.share;
+    }
   }
   const Step* last = steps.empty() ? nullptr : &steps.back();
   if (last != nullptr && last->outcome == "ambiguous") {
     for (int r : last->rivals) v.rivals.push_back(&last->tried[static_cast<size_t>(r)]);
   }
+  auto any_effect = [](const std::vector<const Scored*>& list) {
+    return std::any_of(list.begin(), list.end(),
+                       [](const Scored* s) { return !IsBaseShift(s->candidate.newest()); });
+  };
+  std::string shift_list;
+  for (const auto& t : shifts) shift_list += (shift_list.empty() ? "" : ", ") + t;
+  const std::string recalibrated =
+      shifts.empty() ? std::string()
+                     : "the base model recalibrated within the lab's spread (" + shift_list + ": " +
+                           Fmt("%.0f", 100 * std::min(1.0, shift_share)) +
+                           "% of the baseline's excess deviance)";
   const Scored& f = *v.final;
   v.fits = f.gof && f.gof->p >= alpha;
   const std::string p_text =
       f.gof ? (f.gof->at_floor ? "< " + Fmt("%.3f", f.gof->p) : Fmt("%.3f", f.gof->p)) : "-";
+  const std::string fit_text =
+      v.fits ? "the model with it fits (goodness-of-fit p " + p_text + ")"
+             : "misfit remains (goodness-of-fit p " + p_text + ", c-hat " +
+                   Fmt("%.2f", f.gof ? f.gof->dispersion() : 1.0) +
+                   "): the base model is off somewhere no candidate covers (remaining_misfit)";
   if (std::fabs(f.trend_z) > kTrendZ) {
     v.verdict = "unexplained";
     v.reason = "success residuals trend with the trial order (z = " + Fmt("%.1f", f.trend_z) +
                "): something changes during the campaign (pad wear?), which no library effect "
                "models" +
-               (names.empty() ? std::string()
-                              : "; " + f.candidate.label() + " improves the fit (steps below)");
+               (names.empty() && shifts.empty()
+                    ? std::string()
+                    : "; " + f.candidate.label() + " improves the fit (steps below)");
     return v;
   }
   if (names.empty()) {
-    if (!v.rivals.empty()) {
+    if (!v.rivals.empty() && any_effect(v.rivals)) {
       v.verdict = "ambiguous";
-      v.reason = last->reason + "; the separating trials below would tell them apart";
+      v.reason = (shifts.empty() ? std::string() : "on " + recalibrated + ": ") + last->reason +
+                 "; the separating trials below would tell them apart";
+    } else if (!v.rivals.empty()) {
+      v.verdict = "base_model_off";
+      v.reason =
+          "no library effect is needed: the lab's hardware differs from Table I in a way "
+          "these trials do not pin down (" +
+          last->reason + ")";
+    } else if (!shifts.empty()) {
+      v.verdict = "base_model_off";
+      v.reason = "no library effect beats " + recalibrated + "; " + fit_text;
     } else if (!v.fits && explains.size() >= 2) {
-      v.verdict = "ambiguous";
+      v.verdict = any_effect(explains) ? "ambiguous" : "base_model_off";
       v.rivals = explains;
       std::string list;
       for (const Scored* e : explains) list += (list.empty() ? "" : ", ") + e->candidate.newest();
       v.reason = "the baseline does not fit (bootstrap goodness-of-fit p " + p_text +
                  "): a discrepancy that " + std::to_string(explains.size()) +
-                 " library effects each explain (" + list +
+                 " candidates each explain (" + list +
                  ": with any of them the model fits), but none beats the baseline by the margin "
                  "a name needs with " +
                  std::to_string(static_cast<int>(baseline.fit.predicted.size())) +
@@ -185,12 +230,12 @@ Verdict Decide(const Scored& baseline, const std::vector<Step>& steps, double al
     } else if (!v.fits) {
       v.verdict = "unexplained";
       v.reason = "the baseline does not fit (bootstrap goodness-of-fit p " + p_text +
-                 ") and no library effect beats it robustly" +
+                 ") and no candidate beats it robustly" +
                  (last != nullptr ? " (" + last->reason + ")" : std::string());
     } else {
       v.verdict = "no_discrepancy";
       v.reason = "the baseline fits (goodness-of-fit p " + p_text +
-                 ") and no library effect beats it on AICc, fresh draws and held-out deviance";
+                 ") and no candidate beats it on AICc, fresh draws and held-out deviance";
     }
     return v;
   }
@@ -198,14 +243,8 @@ Verdict Decide(const Scored& baseline, const std::vector<Step>& steps, double al
   std::string list;
   for (const auto& n : names) list += (list.empty() ? "" : " then ") + n;
   v.reason = list + " explains " + Fmt("%.0f", 100 * std::min(1.0, share)) +
-             "% of the baseline's excess deviance";
-  if (v.fits) {
-    v.reason += ", and the model with it fits (goodness-of-fit p " + p_text + ")";
-  } else {
-    v.reason += "; misfit remains (goodness-of-fit p " + p_text + ", c-hat " +
-                Fmt("%.2f", f.gof ? f.gof->dispersion() : 1.0) +
-                "): the base model is off somewhere no library effect covers (remaining_misfit)";
-  }
+             "% of the baseline's excess deviance" +
+             (shifts.empty() ? std::string() : " (besides " + recalibrated + ")") + "; " + fit_text;
   if (!v.rivals.empty()) v.reason += "; next step ambiguous: " + last->reason;
   return v;
 }
@@ -307,6 +346,20 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
       if (e->changes_outcomes()) ctx.library.push_back(name);  // others: judged on traces
     }
   }
+  // Base shifts compete with the effects (base_shifts.h).
+  if (o.base_shifts.size() == 1 && o.base_shifts[0] == "default") {
+    for (const auto& b : BaseShiftTable()) ctx.library.push_back(kBaseShiftPrefix + b.name);
+  } else if (!(o.base_shifts.size() == 1 && o.base_shifts[0] == "none")) {
+    for (const std::string& name : o.base_shifts) {
+      if (FindBaseShift(kBaseShiftPrefix + name) == nullptr) {
+        std::string known;
+        for (const auto& b : BaseShiftTable()) known += (known.empty() ? "" : ", ") + b.name;
+        return Status::InvalidArgument("--base-shifts: unknown base shift '" + name +
+                                       "' (known: " + known + "; or default, none)");
+      }
+      ctx.library.push_back(kBaseShiftPrefix + name);
+    }
+  }
   Selection sel(ctx);
 
   // --- baseline ------------------------------------------------------------------------
@@ -400,7 +453,20 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   // improve with it on held-out traces.
   const bool mount_named = v.verdict == "no_discrepancy" && traces && traces->mount_helps;
   json effect_json = nullptr, effects_json = json::array(), params_json = json::array();
-  for (const auto& e : after.candidate.effects) effects_json.push_back(e);
+  for (const auto& e : after.candidate.named_effects()) effects_json.push_back(e);
+  json shifts_json = json::array();
+  for (const auto& item : after.candidate.base_shifts()) {
+    const BaseShift* b = FindBaseShift(item);
+    const auto& ps = after.candidate.params;
+    for (size_t i = 0; i < ps.size(); ++i) {
+      if (ps[i].name != item) continue;
+      shifts_json.push_back({{"name", b->name},
+                             {"factor", after.fit.values[i]},
+                             {"bounds", {ps[i].lo, ps[i].hi}},
+                             {"lab_spread_log_sd", b->log_sd},
+                             {"reason", b->reason}});
+    }
+  }
   if (mount_named) {
     v.verdict = "named";
     v.reason =
@@ -411,9 +477,11 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     effects_json = json::array({mount.newest()});
     params_json = ValuesJson(mount, traces->mount, nullptr);
   } else if (v.verdict == "named") {
-    effect_json = after.candidate.effects.front();
+    effect_json = after.candidate.named_effects().front();
     params_json = ValuesJson(after.candidate, after.fit.values, &after.intervals);
-  } else if (v.verdict == "ambiguous") {
+  } else if (v.verdict == "base_model_off" && v.rivals.empty()) {
+    params_json = ValuesJson(after.candidate, after.fit.values, &after.intervals);
+  } else if (v.verdict == "ambiguous" || v.verdict == "base_model_off") {
     effect_json = json::array();
     for (const Scored* r : v.rivals) effect_json.push_back(r->candidate.newest());
   }
@@ -442,6 +510,7 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   out["reason"] = v.reason;
   out["effect"] = effect_json;
   out["effects"] = effects_json;
+  out["base_shifts"] = shifts_json;
   out["model_fits"] = v.fits;
   out["parameters"] = params_json;
   const bool folds = sel.can_hold_out();

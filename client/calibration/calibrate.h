@@ -25,8 +25,11 @@ struct CalibrateOptions {
   uint64_t seed = 1;
   int threads = 2;
   std::vector<std::string> candidates;  // effects to try ("" = the whole library)
-  bool score_only = false;              // score the model as given: no fitting
-  int bootstrap = 200;                  // parametric-bootstrap replicates for fit tests
+  /// Base shifts to try beside them (base_shifts.h): {"default"} the whole table, {"none"}
+  /// none, or names ("foam.damping", "pads").
+  std::vector<std::string> base_shifts = {"default"};
+  bool score_only = false;  // score the model as given: no fitting
+  int bootstrap = 200;      // parametric-bootstrap replicates for fit tests
   double lapse = -1;  // >= 0 fixes the lapse rate (default: fitted, or 0.01 when unidentifiable)
   bool envelopes = true;  // before/after envelopes and the discrepancy map
   /// Runs a resolved sweep and returns its cells; set to run the envelopes on the

@@ -5,6 +5,7 @@
 #include <nlopt.hpp>
 #include <stdexcept>
 
+#include "client/calibration/base_shifts.h"
 #include "perch/v1/options.pb.h"
 #include "worker/model/effects.h"
 
@@ -54,11 +55,33 @@ std::string Candidate::label() const {
   return out;
 }
 
+std::vector<std::string> Candidate::named_effects() const {
+  std::vector<std::string> out;
+  for (const auto& e : effects)
+    if (!IsBaseShift(e)) out.push_back(e);
+  return out;
+}
+
+std::vector<std::string> Candidate::base_shifts() const {
+  std::vector<std::string> out;
+  for (const auto& e : effects)
+    if (IsBaseShift(e)) out.push_back(e);
+  return out;
+}
+
 ModelPatch Candidate::Patch(const std::vector<double>& values) const {
   ModelPatch patch;
-  for (const auto& e : effects) patch.enable.push_back(e);
+  for (const auto& e : effects) {
+    const BaseShift* shift = FindBaseShift(e);
+    if (shift == nullptr) {
+      patch.enable.push_back(e);
+    } else if (!shift->via_effect.empty()) {
+      patch.enable.push_back(shift->via_effect);
+    }
+  }
   for (size_t i = 0; i < params.size(); ++i) {
-    for (const auto& path : params[i].paths) patch.values.emplace_back(path, values[i]);
+    for (const auto& path : params[i].paths)
+      (params[i].factor ? patch.factors : patch.values).emplace_back(path, values[i]);
   }
   return patch;
 }
@@ -87,14 +110,36 @@ Candidate EffectCandidate(const std::string& effect, const perch::v1::Model& bas
   return StackCandidate(BaselineCandidate(base), effect);
 }
 
+namespace {
+
+// A base shift's one parameter: a factor within exp(+-2 sd) of the lab's spread (start 1:
+// Table I), or, through an effect, that effect's field restricted to [exp(-2 sd), 1].
+FreeParameter ShiftParameter(const std::string& item, const BaseShift& s) {
+  const double lo = std::exp(-2 * s.log_sd), hi = std::exp(2 * s.log_sd);
+  if (!s.via_effect.empty()) return Make(item, {s.via_path}, lo, 1.0, 1.0, "1");
+  FreeParameter p = Make(item, s.paths, lo, hi, 1.0, "x Table I");
+  p.factor = true;
+  return p;
+}
+
+}  // namespace
+
 Candidate StackCandidate(const Candidate& on, const std::string& effect) {
   Candidate c;
   c.effects = on.effects;
   c.effects.push_back(effect);
-  const auto* field = model::EffectField(effect);
-  if (field == nullptr) throw std::invalid_argument("unknown effect " + effect);
   c.params.assign(on.params.begin(), on.params.begin() + on.num_effect_params);
   c.newest_param = on.num_effect_params;
+  if (IsBaseShift(effect)) {
+    const BaseShift* shift = FindBaseShift(effect);
+    if (shift == nullptr) throw std::invalid_argument("unknown base shift " + effect);
+    c.params.push_back(ShiftParameter(effect, *shift));
+    c.num_effect_params = static_cast<int>(c.params.size());
+    c.params.insert(c.params.end(), on.params.begin() + on.num_effect_params, on.params.end());
+    return c;
+  }
+  const auto* field = model::EffectField(effect);
+  if (field == nullptr) throw std::invalid_argument("unknown effect " + effect);
   const auto* type = field->message_type();
   for (int i = 0; i < type->field_count(); ++i) {
     const auto* f = type->field(i);

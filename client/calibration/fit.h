@@ -30,13 +30,17 @@ struct FreeParameter {
   std::vector<config::FieldPath> paths;  // all set to the value
   double lo = 0, hi = 1, start = 0;
   bool log_scale = false;
+  /// The value is a factor on each configuration's own value of `paths` (a base shift,
+  /// base_shifts.h), not the value itself.
+  bool factor = false;
   double ToUnit(double v) const;
   double FromUnit(double u) const;
 };
 
 /// A model to fit: the base model with `effects` switched on (in the order they were
-/// added by the stepwise search; empty for the baseline). Its free parameters are every
-/// effect's (in that order), then the nuisance.
+/// added by the stepwise search; empty for the baseline). An item "base:NAME" is a base
+/// shift (base_shifts.h), not an effect. Its free parameters are every item's (in that
+/// order), then the nuisance.
 struct Candidate {
   std::vector<std::string> effects;
   std::vector<FreeParameter> params;
@@ -51,6 +55,10 @@ struct Candidate {
   std::string label() const;
   /// The effect added last ("" for the baseline).
   std::string newest() const { return effects.empty() ? "" : effects.back(); }
+  /// The library effects in it (base shifts left out), in order.
+  std::vector<std::string> named_effects() const;
+  /// The base shifts in it, in order.
+  std::vector<std::string> base_shifts() const;
   ModelPatch Patch(const std::vector<double>& values) const;
 };
 
@@ -59,7 +67,8 @@ std::vector<FreeParameter> NuisanceParameters(const perch::v1::Model& base);
 /// The baseline candidate, and one per outcome-changing library effect.
 Candidate BaselineCandidate(const perch::v1::Model& base);
 Candidate EffectCandidate(const std::string& effect, const perch::v1::Model& base);
-/// `on` with `effect` added: its parameters go after `on`'s effect parameters.
+/// `on` with `effect` (a library effect or a base shift "base:NAME") added: its
+/// parameters go after `on`'s effect parameters. std::invalid_argument for an unknown one.
 Candidate StackCandidate(const Candidate& on, const std::string& effect);
 /// Start values for StackCandidate(on, effect) from `on`'s fitted values: the new
 /// effect's parameters at their typical values.

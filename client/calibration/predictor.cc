@@ -38,6 +38,8 @@ Status ApplyPatch(const ModelPatch& patch, perch::v1::Model* model) {
   for (const std::string& name : patch.enable) {
     PERCH_RETURN_IF_ERROR(model::EnableEffect(name, model));
   }
+  for (const auto& [path, factor] : patch.factors)
+    config::SetDouble(model, path, config::GetDouble(*model, path) * factor);
   for (const auto& [path, value] : patch.values) config::SetDouble(model, path, value);
   return Status::Ok();
 }

@@ -59,10 +59,13 @@ struct Condition {
 /// A change of the models: effects switched on and field values set (after the effects).
 struct ModelPatch {
   std::vector<std::string> enable;
+  /// Factors on the model's own values (base shifts: base_shifts.h), applied before `values`.
+  std::vector<std::pair<config::FieldPath, double>> factors;
   std::vector<std::pair<config::FieldPath, double>> values;
 };
 
-/// Applies `patch` to `model`; InvalidArgument for an unknown effect.
+/// Applies `patch` to `model` (effects switched on, factors, then values); InvalidArgument
+/// for an unknown effect.
 Status ApplyPatch(const ModelPatch& patch, perch::v1::Model* model);
 
 class Predictor {

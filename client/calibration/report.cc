@@ -74,6 +74,16 @@ Status WriteReport(const json& j, const std::string& dir) {
                 ? "The model with it fits the campaign.\n\n"
                 : "**Misfit remains**: the effect explains part of the discrepancy; the rest is "
                   "located below (\"Remaining misfit\").\n\n");
+  if (j.contains("base_shifts") && !j["base_shifts"].empty()) {
+    out << "Base model recalibrated within the lab's stated spread (not a missing effect: the "
+           "lab's hardware differs from Table I; CALIBRATION.md, \"Base shifts\"):\n\n"
+        << "| part | factor on Table I | allowed | why it varies |\n|---|---|---|---|\n";
+    for (const auto& b : j["base_shifts"])
+      out << "| " << b["name"].get<std::string>() << " | " << Num(b["factor"], 3) << " | "
+          << Num(b["bounds"][0], 2) << " .. " << Num(b["bounds"][1], 2) << " | "
+          << b["reason"].get<std::string>() << " |\n";
+    out << "\n";
+  }
   out << "Lapse rate: " << j["lapse_policy"].get<std::string>()
       << "; a lapse alone (every failure a misfire) would need "
       << (j["lapse_alone"].get<double>() >= 0.499 ? "more than 0.5" : Num(j["lapse_alone"], 3))

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "client/calibration/base_shifts.h"
 #include "client/calibration/likelihood.h"
 #include "common/util/format.h"
 
@@ -111,13 +112,20 @@ StatusOr<std::vector<Step>> Selection::Run(const Scored& baseline) {
   const double excess =
       baseline.gof ? std::max(1e-9, baseline.deviance - baseline.gof->expected_deviance) : 1e-9;
   Scored current = baseline;
-  for (int k = 0; k < r.max_steps; ++k) {
+  // max_steps counts library effects; base shifts added on the way (at most max_shifts)
+  // extend the search.
+  for (int k = 0; k < r.max_steps + r.max_shifts; ++k) {
     if (k > 0 && current.gof && current.gof->p >= r.gof_alpha) break;  // the model fits
+    const auto& in = current.candidate.effects;
+    if (static_cast<int>(current.candidate.named_effects().size()) >= r.max_steps) break;
+    const bool shifts_left =
+        static_cast<int>(current.candidate.base_shifts().size()) < r.max_shifts;
     Step st;
     st.from = current.candidate.label();
     for (const std::string& e : ctx_.library) {
-      if (std::find(current.candidate.effects.begin(), current.candidate.effects.end(), e) !=
-          current.candidate.effects.end())
+      if (std::find(in.begin(), in.end(), e) != in.end()) continue;
+      if (IsBaseShift(e) && !shifts_left) continue;
+      if (std::any_of(in.begin(), in.end(), [&](const std::string& x) { return Conflict(x, e); }))
         continue;
       const Candidate c = StackCandidate(current.candidate, e);
       auto s = FitScored(c, StackValues(current.candidate, current.fit.values, c),

@@ -22,7 +22,9 @@
 // Every candidate is first fitted without restarts; the few that could win are polished to
 // convergence (restarts until one gains < 0.25 log-likelihood) before they are compared.
 // The search also stops when the current model fits (bootstrap p >= 0.01) or after three
-// added effects.
+// added effects. Base shifts (base_shifts.h: the lab's hardware off Table I within its
+// stated spread) compete in every step like effects; one that is added is a recalibrated
+// base model the next step starts from (at most two), never a name.
 #pragma once
 
 #include <functional>
@@ -44,7 +46,8 @@ struct SelectionRules {
   double ambiguous_aicc = 4;
   double held_out_disagreement = 2;
   double gof_alpha = 0.01;
-  int max_steps = 3;
+  int max_steps = 3;     // library effects added at most
+  int max_shifts = 2;    // base shifts (base_shifts.h) added at most, besides
   int max_held_out = 2;  // candidates per step given the (costly) held-out refits
 };
 

@@ -173,6 +173,11 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--seed", o->seed, "seed of the prediction's draws");
   cmd->add_option("--threads", o->threads, "threads (default 2)");
   cmd->add_option("--candidates", o->candidates, "effects to try (default: the whole library)");
+  cmd->add_option("--base-shifts", o->base_shifts,
+                  "base-model shifts to try beside the effects (the lab's hardware off Table I "
+                  "within its spread: foam.damping, foam.stiffness, truss.joint_friction, "
+                  "truss.collapse_stiffness, rebound.stiffness, pads); default: all, none: off")
+      ->delimiter(',');
   cmd->add_option("--bootstrap", o->bootstrap, "parametric-bootstrap replicates (default 200)");
   cmd->add_option("--lapse", o->lapse,
                   "fix the lapse rate (share of trials failing outside the model) instead of "
