@@ -34,6 +34,7 @@ perch_test(traces_test SOURCES client/calibration/traces_test.cc LIBS perch_cali
 perch_test(predictor_test SOURCES client/calibration/predictor_test.cc LIBS perch_calibration)
 perch_test(synth_test SOURCES client/calibration/synth_test.cc LIBS perch_calibration)
 perch_test(fit_test SOURCES client/calibration/fit_test.cc LIBS perch_calibration)
+perch_test(base_shifts_test SOURCES client/calibration/base_shifts_test.cc LIBS perch_calibration)
 perch_test(campaign_test SOURCES client/calibration/campaign_test.cc LIBS perch_calibration)
 perch_test(posterior_test SOURCES client/calibration/posterior_test.cc LIBS perch_calibration)
 
