@@ -1,6 +1,9 @@
 #include "client/cli/calibration_commands.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -153,6 +156,45 @@ void AddSynthCommand(CLI::App& app, int* exit_code) {
   });
 }
 
+namespace {
+
+// Whether `perch calibrate` may write into `dir`: yes when it does not exist, is empty, or
+// holds an earlier calibration of the same trials file (replaced in place); otherwise only
+// with --force. Like `perch run --out` (client/envelope/outputs.h): nothing is written on
+// refusal.
+Status CheckCalibrationDirectory(const std::string& dir, const std::string& measured, bool force) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return Status::Ok();
+  if (!fs::is_directory(dir, ec))
+    return Status::InvalidArgument("--out " + dir + ": exists and is not a directory");
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir, ec)) names.push_back(e.path().filename());
+  std::sort(names.begin(), names.end());
+  if (names.empty() || force) return Status::Ok();
+  std::string holds;
+  std::ifstream in(dir + "/calibration.json");
+  const json earlier = in ? json::parse(in, nullptr, false) : json();
+  if (earlier.is_object() && earlier.contains("measured")) {
+    const std::string was =
+        earlier["measured"].is_string() ? earlier["measured"].get<std::string>() : "";
+    if (fs::equivalent(was, measured, ec)) return Status::Ok();
+    holds = "the calibration of another trials file ('" + was + "')";
+  } else {
+    std::string list;
+    for (size_t i = 0; i < names.size() && i < 4; ++i) list += (i ? ", " : "") + names[i];
+    if (names.size() > 4) list += ", ...";
+    holds = std::to_string(names.size()) + " file" + (names.size() == 1 ? "" : "s") +
+            (names.size() == 1 ? " that is" : " that are") + " not a perch calibration (" + list +
+            ")";
+  }
+  return Status::InvalidArgument("--out " + dir + " already holds " + holds +
+                                 "; nothing was written. Give a new or empty directory, or add "
+                                 "--force to overwrite it");
+}
+
+}  // namespace
+
 void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<calibration::CalibrateOptions>();
   auto scatter = std::make_shared<std::vector<double>>(std::vector<double>{0.05, 0.05, 2.0});
@@ -166,6 +208,10 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
       ->required();
   cmd->add_option("--model", o->model_file, "model YAML overlay (default: the paper's model)");
   cmd->add_option("--out", o->out_dir, "output directory")->required();
+  auto force = std::make_shared<bool>(false);
+  cmd->add_flag("--force", *force,
+                "overwrite an --out directory that holds something else than an earlier "
+                "calibration of the same trials");
   cmd->add_option("--scatter", *scatter,
                   "launcher scatter (1 sigma): v_n [m/s], v_t [m/s], pitch [deg]")
       ->expected(3);
@@ -191,7 +237,11 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
                 "run the before/after envelope sweeps on the distributed service (the fits run "
                 "here: each likelihood evaluation is a few thousand trajectories)");
   AddServiceFlags(cmd, flags.get());
-  cmd->callback([o, scatter, quiet, use_service, flags, exit_code] {
+  cmd->callback([o, scatter, quiet, use_service, flags, force, exit_code] {
+    if (Status st = CheckCalibrationDirectory(o->out_dir, o->measured, *force); !st.ok()) {
+      *exit_code = Fail("calibrate", st);
+      return;
+    }
     if (*use_service) {
       o->run_sweep = [flags](const perch::v1::SweepSpec& spec) {
         return RunOnService(*flags, spec);

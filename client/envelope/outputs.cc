@@ -84,7 +84,7 @@ Status CheckOutputDirectory(const std::string& dir, const perch::v1::SweepSpec& 
     for (size_t i = 0; i < names.size() && i < 4; ++i) list += (i ? ", " : "") + names[i];
     if (names.size() > 4) list += ", ...";
     holds = std::to_string(names.size()) + " file" + (names.size() == 1 ? "" : "s") +
-            " that are not a perch envelope (" + list + ")";
+            (names.size() == 1 ? " that is" : " that are") + " not a perch envelope (" + list + ")";
   }
   return Status::InvalidArgument(flag + " " + dir + " already holds " + holds +
                                  "; nothing was written. Give a new or empty directory, or add "

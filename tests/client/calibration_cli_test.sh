@@ -102,6 +102,23 @@ import json,sys
 t=json.load(open('$tmp/t/calibration.json'))['deviance']; p=json.load(open('$tmp/p/calibration.json'))['deviance']
 sys.exit(0 if t < p else 1)" && ok "--score-only: the generating model's deviance is below the paper model's" || fail "score-only ordering"
 
+# --out: an earlier calibration of the same trials is replaced; anything else is refused
+# (exit 2, nothing touched) unless --force.
+"$perch" calibrate --measured "$tmp/trials.csv" --score-only --out "$tmp/p" --samples 48 --quiet >/dev/null 2>&1 \
+  && ok "--out: an earlier calibration of the same trials is replaced" || fail "re-run into its own --out refused"
+cp "$tmp/trials.csv" "$tmp/other-trials.csv"
+"$perch" calibrate --measured "$tmp/other-trials.csv" --score-only --out "$tmp/p" --samples 48 --quiet >"$tmp/o.out" 2>"$tmp/o.err"
+rc=$?
+[ "$rc" = 2 ] && grep -q "already holds the calibration of another trials file" "$tmp/o.err" && grep -q -- "--force" "$tmp/o.err" \
+  && ok "--out holding another campaign's calibration: exit 2, says so and names --force" || fail "other campaign's --out: rc $rc $(cat "$tmp/o.err")"
+mkdir -p "$tmp/notes"; echo "my lab notes" >"$tmp/notes/notes.txt"
+"$perch" calibrate --measured "$tmp/trials.csv" --score-only --out "$tmp/notes" --samples 48 --quiet >/dev/null 2>"$tmp/n.err"
+rc=$?
+[ "$rc" = 2 ] && grep -q "notes.txt" "$tmp/n.err" && [ "$(cat "$tmp/notes/notes.txt")" = "my lab notes" ] && [ ! -e "$tmp/notes/calibration.json" ] \
+  && ok "--out holding other files: exit 2 naming them, nothing written" || fail "non-empty --out: rc $rc $(cat "$tmp/n.err")"
+"$perch" calibrate --measured "$tmp/trials.csv" --score-only --out "$tmp/notes" --samples 48 --quiet --force >/dev/null 2>&1 \
+  && [ -f "$tmp/notes/calibration.json" ] && ok "--force writes into it" || fail "--force"
+
 # --- ambiguous: a campaign that only flies slow approaches cannot tell two effects apart -
 cat >"$tmp/slow.yaml" <<'YAML'
 name: low-speed-only
