@@ -88,7 +88,7 @@ done <"$tmp/resim.txt"
 # --- --out: refuse what is not an earlier output of this sweep ----------------------------------
 mkdir -p "$tmp/mine" && echo "my notes" >"$tmp/mine/notes.txt"
 "$perch" run "$tmp/small.yaml" --out "$tmp/mine" --quiet >/dev/null 2>"$tmp/err"; rc=$?
-[ "$rc" = 2 ] && grep -q "already holds 1 file that are not a perch envelope (notes.txt); nothing was written.*--force" "$tmp/err" \
+[ "$rc" = 2 ] && grep -q "already holds 1 file that is not a perch envelope (notes.txt); nothing was written.*--force" "$tmp/err" \
   && [ "$(ls "$tmp/mine")" = notes.txt ] && ok "--out with other files: refused, exit 2, untouched" || { fail "--out refusal (rc $rc)"; cat "$tmp/err"; }
 printf 'extends: %s\nname: other\n' "$tmp/small.yaml" >"$tmp/other.yaml"
 cp -r "$tmp/s" "$tmp/s-copy"
