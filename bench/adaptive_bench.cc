@@ -110,6 +110,9 @@ std::vector<Crossing> ContourPoints(const std::vector<Point>& points, double hn,
         const Point& a = *line[i];
         const Point& b = *line[i + 1];
         if (a.above == b.above) continue;
+        // Neighbours only: points more than a grid spacing apart on a fine row or column
+        // (refined near two separate boundaries) do not bound a segment of the contour.
+        if (pos(&b) - pos(&a) > (along_vn ? hn : ht) * (1 + 1e-9)) continue;
         double t = 0.5;
         if (a.p != b.p) t = std::clamp((0.5 - a.p) / (b.p - a.p), 0.0, 1.0);
         const double x = pos(&a) + t * (pos(&b) - pos(&a));

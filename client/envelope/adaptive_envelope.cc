@@ -25,6 +25,15 @@ void MarkAdaptive(const AdaptivePoint& p, CellStats* s) {
   for (Verdict v : p.verdicts) s->verdicts.push_back(VerdictName(v));
 }
 
+// Whether [x0, x1] lies within one interval [values[g], values[g + 1]] of the grid.
+bool WithinOneGridInterval(const std::vector<double>& values, double x0, double x1) {
+  const double eps = 1e-9;
+  for (size_t g = 0; g + 1 < values.size(); ++g) {
+    if (x0 >= values[g] - eps && x1 <= values[g + 1] + eps) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 Envelope BuildAdaptiveEnvelope(const std::string& sweep_name, const runner::SweepLayout& layout,
@@ -96,6 +105,13 @@ std::vector<BoundaryCrossing> BoundaryCrossings(const Envelope& env) {
             const bool above_a = a.p_hat >= level, above_b = b.p_hat >= level;
             if (above_a == above_b) continue;
             const double x0 = pos(&a), x1 = pos(&b), len = x1 - x0;
+            // Neighbours only: both ends in one interval of the grid (points of a fine row
+            // refined near two separate boundaries do not bound a segment of the contour).
+            if (!WithinOneGridInterval(along_vn ? env.panels[panel].normal_velocities
+                                                : env.panels[panel].tangential_velocities,
+                                       x0, x1)) {
+              continue;
+            }
             const double t = (level - a.p_hat) / (b.p_hat - a.p_hat);
             // Where the interpolated interval contains the level: lo(t) <= level <= hi(t).
             // The t in [0, 1] where f, linear from f0 to f1, is <= level (le) or >= level.

@@ -22,7 +22,8 @@ Envelope BuildAdaptiveEnvelope(const std::string& sweep_name, const runner::Swee
                                const AdaptivePlan& plan);
 
 /// One place where the estimated success probability crosses a level between two
-/// neighbouring points of a row (along v_n) or a column (along v_t): the linear
+/// neighbouring points of a row (along v_n) or a column (along v_t), both within one interval
+/// of the grid: the linear
 /// interpolation of p_hat, and the band of positions where the linearly interpolated
 /// confidence sequence still contains the level (clamped to the segment).
 struct BoundaryCrossing {

@@ -643,8 +643,7 @@ void DrawLegend(cairo_t* cr, const PlotOptions& options, bool adaptive) {
   UncertainMark(cr, x, swatch_top(y) - 2, x + sw, swatch_top(y) + sh + 2);
   SetColour(cr, kInk);
   Text(cr, tx, y + 14,
-       adaptive ? "uncertain: valid interval contains a level" : "uncertain: 95% CI contains 0.5",
-       kFontLegend);
+       adaptive ? "uncertain: verdict still open" : "uncertain: 95% CI contains 0.5", kFontLegend);
   y += kLegendRow;
 
   HatchRect(cr, x, swatch_top(y) - 2, x + sw, swatch_top(y) + sh + 2);

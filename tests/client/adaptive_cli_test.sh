@@ -138,10 +138,15 @@ import json, sys
 assert sys.argv[2] == "130", sys.argv[2]
 env = json.load(open(sys.argv[1] + "/envelope.json"))
 assert env["provenance"]["complete"] is False
-assert any(c["stop"] == "running" for c in env["cells"]), "nothing left running"
+points = env["cells"] + env["adaptive"]["refined"]
+assert any(c["stop"] == "running" for c in points), "nothing left running"
 PY
 out=$("$perch" run --resume "$tmp/int" 2>&1); code=$?
 [ "$code" = 2 ] && echo "$out" | grep -q "adaptive run, which cannot be resumed" && ok "--resume of an adaptive run refused" || fail "--resume adaptive: $code $out"
+
+# --- perch submit refuses adaptive sweeps (before any connection), never runs them uniformly
+out=$("$perch" submit "$tmp/adaptive.yaml" --timeout 1 2>&1); code=$?
+[ "$code" = 2 ] && echo "$out" | grep -q "adaptive sweeps run embedded only" && ok "perch submit refuses an adaptive sweep" || fail "submit adaptive: $code $out"
 
 # --- bad adaptive blocks: file:line, exit 2, nothing written ---------------------------
 bad() {  # NAME YAML-BLOCK EXPECTED-TEXT

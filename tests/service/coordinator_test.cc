@@ -16,10 +16,10 @@ namespace perch::service {
 namespace {
 
 // $PERCH_TEST_DOMAIN_OFFSET shifts it, as for the Python harness (two checkouts at once).
-const uint32_t kDomain = 46 + static_cast<uint32_t>(std::atoi(
-                                  std::getenv("PERCH_TEST_DOMAIN_OFFSET")
-                                      ? std::getenv("PERCH_TEST_DOMAIN_OFFSET")
-                                      : "0"));
+const uint32_t kDomain =
+    46 + static_cast<uint32_t>(std::atoi(std::getenv("PERCH_TEST_DOMAIN_OFFSET")
+                                             ? std::getenv("PERCH_TEST_DOMAIN_OFFSET")
+                                             : "0"));
 
 std::unique_ptr<Bus> CoordinatorBus() {
   BusOptions o;
@@ -57,8 +57,15 @@ TEST(CoordinatorTest, SubmitExtendAndResume) {
     perch::v1::ClientRequest req;
     *req.mutable_submit()->mutable_spec() = *spec;
     auto reply = (*client)->Call(req);
+    // An adaptive sweep is refused, not run uniformly: the service does not drive its rounds.
+    perch::v1::ClientRequest adaptive = req;
+    adaptive.mutable_submit()->mutable_spec()->mutable_adaptive();
+    auto refused = (*client)->Call(adaptive);
     stop = true;
     loop.join();
+    ASSERT_FALSE(refused.ok());
+    EXPECT_NE(refused.status().message().find("adaptive"), std::string::npos)
+        << refused.status().message();
     ASSERT_TRUE(reply.ok()) << reply.status().message();
     sweep_id = reply->sweep_id();
     EXPECT_EQ(c.snapshot().queue_depth, 189u);  // 756 cells / 4 per job, nobody to run them
