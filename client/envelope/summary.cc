@@ -178,9 +178,11 @@ std::string PanelTable(const Envelope& env) {
                   range.c_str(), modes.empty() ? "none" : modes.c_str());
     out += buf;
   }
-  out +=
-      "perch: cells with p >= 0.5; uncertain: 95% interval contains 0.5; area: sum of p x cell "
-      "area; perches at v_t: the v_n range on the row closest to v_t = 0\n";
+  out += std::string("perch: cells with p >= 0.5; uncertain: ") +
+         (env.adaptive ? "a verdict still open (the valid interval contains a level)"
+                       : "95% interval contains 0.5") +
+         "; area: sum of p x cell area; perches at v_t: the v_n range on the row closest to "
+         "v_t = 0\n";
   if (single_valued) out += "area -: a single-valued v_n or v_t axis has no area\n";
   return out;
 }
@@ -188,8 +190,18 @@ std::string PanelTable(const Envelope& env) {
 }  // namespace
 
 std::string SummaryText(const Envelope& env) {
-  std::string out = "envelope " + env.sweep_name + (env.complete ? "" : " (incomplete)") + ", " +
-                    std::to_string(env.planned_per_cell) + " samples per cell\n";
+  std::string out = "envelope " + env.sweep_name + (env.complete ? "" : " (incomplete)") + ", ";
+  if (env.adaptive) {
+    char buf[256];
+    std::snprintf(buf, sizeof(buf),
+                  "adaptive: %llu trajectories in %u rounds, %zu grid cells + %zu refined points, "
+                  "%.0f%% valid intervals (grid cells below)\n",
+                  static_cast<unsigned long long>(env.trajectories), env.rounds, env.cells.size(),
+                  env.refined.size(), 100 * env.confidence);
+    out += buf;
+  } else {
+    out += std::to_string(env.planned_per_cell) + " samples per cell\n";
+  }
   return out + (env.cells.size() <= kListCellsUpTo ? CellLines(env) : PanelTable(env));
 }
 
