@@ -332,10 +332,17 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
   ctx.bootstrap = o.bootstrap;
   ctx.seed = o.seed;
   ctx.log = log;
+  // An effect whose mechanism exists only on one gripper (spine_engagement: microspines) is
+  // tried only when the campaign flew that gripper.
+  auto flown = [&](const model::Effect& e) {
+    const std::string_view g = e.only_for_gripper();
+    return g.empty() || std::find(d.model_grippers.begin(), d.model_grippers.end(),
+                                  std::string(g)) != d.model_grippers.end();
+  };
   if (o.candidates.empty()) {
     for (int i = 0; i < model::NumRegisteredEffects(); ++i) {
       const auto& e = model::RegisteredEffect(i);
-      if (e.changes_outcomes()) ctx.library.emplace_back(e.name());
+      if (e.changes_outcomes() && flown(e)) ctx.library.emplace_back(e.name());
     }
   } else {
     for (const std::string& name : o.candidates) {

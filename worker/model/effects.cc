@@ -112,6 +112,7 @@ class SpineEngagement final : public Effect {
   static constexpr double kDrag = 0.010;  // m
   std::string_view name() const override { return "spine_engagement"; }
   bool random() const override { return true; }
+  std::string_view only_for_gripper() const override { return "microspine"; }
   void ApplyDraw(const ActiveEffect& a, double u, CompiledModel* m) const override {
     const int n = std::max(1, static_cast<int>(std::lround(a.params[1])));
     const double p = 1 - std::exp(-kDrag / a.params[0]);

@@ -102,6 +102,10 @@ class Effect {
   /// simulator calls ApplyDraw on a copy of the compiled model with the trajectory's own
   /// uniform draw (Scenario::effect_uniform) before it runs.
   virtual bool random() const { return false; }
+  /// The gripper preset the mechanism exists on ("microspine" for spine_engagement: a dry
+  /// adhesive needs no drag to engage), "" for any. Calibration does not try an effect on
+  /// a campaign that flew no such gripper.
+  virtual std::string_view only_for_gripper() const { return ""; }
   virtual void ApplyDraw(const ActiveEffect&, double /*u*/, CompiledModel*) const {}
   /// True if the effect can add mechanical energy after the latch.
   virtual bool adds_energy() const { return false; }
