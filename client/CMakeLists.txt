@@ -63,5 +63,22 @@ target_link_libraries(perch_cli_lib PUBLIC perch_sim perch_runner perch_envelope
 target_link_libraries(perch_calibration PUBLIC perch_cli_lib)
 target_link_libraries(perch_cli_lib PUBLIC perch_calibration)
 
+# Design optimisation (`perch optimize`, client/optimize/OPTIMIZE_FORMAT.md).
+add_library(perch_optimize STATIC
+  optimize/design_overlay.cc
+  optimize/evaluator.cc
+  optimize/optimize.cc
+  optimize/optimize_command.cc
+  optimize/plots.cc
+  optimize/search.cc
+  optimize/sensitivity.cc
+  optimize/spec_loader.cc
+)
+target_include_directories(perch_optimize PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(perch_optimize PUBLIC perch_cli_lib perch_runner perch_envelope
+                      PkgConfig::CAIRO NLopt::nlopt_cxx nlohmann_json::nlohmann_json)
+# `perch run --model` applies a model overlay as perch optimize does.
+target_link_libraries(perch_cli_lib PUBLIC perch_optimize)
+
 add_executable(perch cli/main.cc)
 target_link_libraries(perch PRIVATE perch_cli_lib)

@@ -6,6 +6,7 @@ set(PERCH_PROTOS
   perch/v1/sweep.proto
   perch/v1/service.proto
   perch/v1/calibration.proto
+  perch/v1/optimize.proto
 )
 add_library(perch_proto STATIC)
 target_sources(perch_proto PRIVATE ${PERCH_PROTOS})

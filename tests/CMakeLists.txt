@@ -83,3 +83,10 @@ perch_test(coordinator_test SOURCES service/coordinator_test.cc
 add_subdirectory(deploy)
 add_subdirectory(security)
 add_subdirectory(twin)
+
+# Design optimisation (issue 16): the search on problems with known optima, Morris, overlays;
+# the CLI with real runs (bad specs, threads, --model, SIGINT).
+perch_test(optimize_search_test SOURCES client/optimize/search_test.cc LIBS perch_optimize)
+add_test(NAME optimize_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/optimize/optimize_cli_test.sh
+                 $<TARGET_FILE:perch> ${CMAKE_SOURCE_DIR})

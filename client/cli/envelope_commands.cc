@@ -101,37 +101,34 @@ struct CompareOptions {
 };
 
 int RunCompare(const CompareOptions& o) {
+  auto text = WriteComparison(o.base, o.next, o.out);
+  if (!text.ok()) {
+    std::fprintf(stderr, "perch compare: %s\n", text.status().message().c_str());
+    return text.status().code() == Status::Code::kIoError ? 1 : 2;
+  }
+  std::printf("%s", text->c_str());
+  return 0;
+}
+
+}  // namespace
+
+StatusOr<std::string> WriteComparison(const std::string& base_dir, const std::string& new_dir,
+                                      const std::string& out_dir) {
   auto read = [](const std::string& dir) {
     return envelope::ReadEnvelopeJson(dir + "/envelope.json");
   };
-  auto base = read(o.base);
-  if (!base.ok()) {
-    std::fprintf(stderr, "perch compare: base: %s\n", base.status().message().c_str());
-    return 2;
-  }
-  auto next = read(o.next);
-  if (!next.ok()) {
-    std::fprintf(stderr, "perch compare: new: %s\n", next.status().message().c_str());
-    return 2;
-  }
+  auto base = read(base_dir);
+  if (!base.ok()) return base.status().WithContext("base");
+  auto next = read(new_dir);
+  if (!next.ok()) return next.status().WithContext("new");
   auto rows = envelope::Compare(*base, *next);
-  if (!rows.ok()) {
-    std::fprintf(stderr, "perch compare: %s\n", rows.status().message().c_str());
-    return 2;
-  }
-  if (Status st = envelope::MakeDirectories(o.out); !st.ok()) {
-    std::fprintf(stderr, "perch compare: %s\n", st.message().c_str());
-    return 1;
-  }
+  if (!rows.ok()) return rows.status();
+  PERCH_RETURN_IF_ERROR(envelope::MakeDirectories(out_dir));
   plot::PlotOptions po;
   po.title = next->sweep_name + " vs " + base->sweep_name + " (dashed)";
   po.base = &*base;
-  if (Status st =
-          plot::WriteEnvelopePlots(*next, po, o.out + "/compare.svg", o.out + "/compare.png");
-      !st.ok()) {
-    std::fprintf(stderr, "perch compare: %s\n", st.message().c_str());
-    return 1;
-  }
+  PERCH_RETURN_IF_ERROR(
+      plot::WriteEnvelopePlots(*next, po, out_dir + "/compare.svg", out_dir + "/compare.png"));
   auto points = [](const std::vector<envelope::CellChange>& cells) {
     nlohmann::json list = nlohmann::json::array();
     for (const auto& c : cells) {
@@ -164,17 +161,10 @@ int RunCompare(const CompareOptions& o) {
   for (const auto& [name, content] :
        {std::pair<std::string, std::string>{"compare.json", j.dump(2) + "\n"},
         {"compare.txt", text}}) {
-    if (Status st = WriteFileAtomically(o.out + "/" + name, content); !st.ok()) {
-      std::fprintf(stderr, "perch compare: %s\n", st.message().c_str());
-      return 1;
-    }
+    PERCH_RETURN_IF_ERROR(WriteFileAtomically(out_dir + "/" + name, content));
   }
-  std::printf("%s: %s vs base %s\n%s", o.out.c_str(), next->sweep_name.c_str(),
-              base->sweep_name.c_str(), text.c_str());
-  return 0;
+  return out_dir + ": " + next->sweep_name + " vs base " + base->sweep_name + "\n" + text;
 }
-
-}  // namespace
 
 void AddEnvelopeCommand(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<EnvelopeOptions>();

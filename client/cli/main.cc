@@ -15,6 +15,7 @@
 #include "client/cli/run_command.h"
 #include "client/cli/service_commands.h"
 #include "client/cli/simulate_command.h"
+#include "client/optimize/optimize_command.h"
 
 namespace {
 
@@ -63,6 +64,7 @@ int main(int argc, char** argv) {
   perch::cli::AddEffectsCommand(app, &exit_code);
   perch::cli::AddSynthCommand(app, &exit_code);
   perch::cli::AddCalibrateCommand(app, &exit_code);
+  perch::cli::AddOptimizeCommand(app, &exit_code);
   perch::cli::AddSubmitCommand(app, &exit_code);
   perch::cli::AddStatusCommand(app, &exit_code);
   perch::cli::AddWatchCommand(app, &exit_code);

@@ -10,12 +10,14 @@
 #include <thread>
 #include <vector>
 
+#include "client/cli/model_loading.h"
 #include "client/cli/progress.h"
 #include "client/cli/run_state.h"
 #include "client/cli/samples_csv.h"
 #include "client/envelope/build_envelope.h"
 #include "client/envelope/outputs.h"
 #include "client/envelope/summary.h"
+#include "client/optimize/design_overlay.h"
 #include "client/sweep/sweep_loader.h"
 #include "client/trials/trials.h"
 #include "worker/runner/local_run.h"
@@ -42,6 +44,7 @@ struct RunOptions {
   bool force = false;
   std::string measured_file;
   std::vector<std::string> sets;
+  std::string model_file;
   uint32_t cells_per_job = 1;
   uint32_t samples_per_job = 0;
   double checkpoint_interval_s = 10;
@@ -184,7 +187,8 @@ int RunSweep(const RunOptions& o) {
   }
   if (!o.resume_dir.empty()) {
     if (!o.sweep_file.empty() || !o.out_dir.empty() || !o.sets.empty() ||
-        !o.measured_file.empty() || o.samples_csv || o.samples_deprecated || o.force) {
+        !o.measured_file.empty() || !o.model_file.empty() || o.samples_csv ||
+        o.samples_deprecated || o.force) {
       return Fail(2, Status::InvalidArgument(
                          "--resume DIR continues an interrupted run with its own sweep and "
                          "settings: give only --threads or --quiet beside it"));
@@ -211,6 +215,21 @@ int RunSweep(const RunOptions& o) {
   RunState state;
   StatusOr<perch::v1::SweepSpec> spec = LoadSweep(o.sweep_file, o.sets);
   if (!spec.ok()) return Fail(2, spec.status());
+  if (!o.model_file.empty()) {
+    // A design (e.g. perch optimize's design.yaml) on the sweep's models, its uncertainty
+    // re-centred on the parameters it sets; --set still has the last word.
+    spec = optimize::ApplyModelOverlayFile(*spec, o.model_file);
+    if (!spec.ok()) return Fail(2, spec.status());
+    for (auto& cfg : *spec->mutable_configurations()) {
+      for (const std::string& set : o.sets) {
+        if (Status st =
+                config::ApplyOverride(set, cfg.mutable_resolved_model(), ModelMergeOptions());
+            !st.ok()) {
+          return Fail(2, st);
+        }
+      }
+    }
+  }
   state.spec = std::move(*spec);
   if (!o.measured_file.empty()) {
     auto trials = trials::ReadTrials(o.measured_file);
@@ -252,6 +271,10 @@ void AddRunCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("--samples", o->samples_deprecated, "deprecated spelling of --samples-csv")
       ->group("");  // hidden; kept for one release
   cmd->add_option("--measured", o->measured_file, "measured trials CSV to overlay (k/n markers)");
+  cmd->add_option("--model", o->model_file,
+                  "model YAML overlay applied to every configuration (e.g. perch optimize's "
+                  "design.yaml); the sweep's uncertainty on the keys it sets is re-centred on "
+                  "its values");
   cmd->add_option("--set", o->sets, "override a model parameter in every configuration");
   cmd->add_option("--cells-per-job", o->cells_per_job, "cells per job (scheduling only)")
       ->capture_default_str();

@@ -1,0 +1,38 @@
+// `perch optimize`: the whole study of one spec. Scores the base design and the reference
+// designs, searches every discrete choice (search.h) on common random numbers, measures the
+// sensitivity at the optimum (sensitivity.h), re-scores the winner against the base on
+// fresh draws, and writes DIR (OPTIMIZE_FORMAT.md, "Outputs").
+//
+// Interrupted (the stop flag, e.g. Ctrl-C), it stops at the next trajectory, drops the
+// evaluation in flight and writes the best design found so far (design.yaml, history,
+// report.md marked interrupted). design.yaml and history.csv are also rewritten after every
+// evaluation, so even a killed run leaves its best design.
+#pragma once
+
+#include <atomic>
+#include <string>
+
+#include "client/optimize/spec_loader.h"
+#include "common/util/status.h"
+
+namespace perch::optimize {
+
+struct OptimizeOptions {
+  std::string out_dir;
+  int threads = 1;
+  const std::atomic<bool>* stop = nullptr;
+  bool quiet = false;
+};
+
+struct OptimizeOutcome {
+  bool interrupted = false;
+  bool feasible = false;        // the best design satisfies every constraint
+  bool gain_confirmed = false;  // the improvement's fresh-draw interval lies above 0
+  int evaluations = 0;
+  uint64_t trajectories = 0;
+  double seconds = 0;
+};
+
+StatusOr<OptimizeOutcome> RunOptimization(const Problem& problem, const OptimizeOptions& options);
+
+}  // namespace perch::optimize

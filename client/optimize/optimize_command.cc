@@ -1,0 +1,120 @@
+#include "client/optimize/optimize_command.h"
+
+#include <dirent.h>
+#include <sys/stat.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "client/optimize/optimize.h"
+#include "client/optimize/spec_loader.h"
+
+namespace perch::cli {
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void OnInterrupt(int) {
+  if (g_stop.exchange(true)) {
+    std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends at once
+    std::raise(SIGINT);
+  }
+}
+
+struct Options {
+  std::string spec;
+  std::string out;
+  int threads = 0;
+  bool force = false;
+  bool quiet = false;
+  bool service = false;
+};
+
+// New, empty, or an earlier output of perch optimize (it holds optimize.json or history.csv).
+Status CheckOut(const std::string& dir, bool force) {
+  DIR* d = ::opendir(dir.c_str());
+  if (d == nullptr) return Status::Ok();
+  bool empty = true;
+  while (dirent* e = ::readdir(d)) {
+    const std::string name = e->d_name;
+    if (name != "." && name != "..") empty = false;
+  }
+  ::closedir(d);
+  struct stat st {};
+  const bool ours = ::stat((dir + "/history.csv").c_str(), &st) == 0;
+  if (empty || ours || force) return Status::Ok();
+  return Status::InvalidArgument("--out " + dir +
+                                 ": holds something other than a perch optimize output; give "
+                                 "a new or empty directory, or --force to write into it");
+}
+
+int Run(const Options& o) {
+  auto fail = [](int code, const Status& st) {
+    std::fprintf(stderr, "perch optimize: %s\n", st.message().c_str());
+    return code;
+  };
+  if (o.service) {
+    return fail(2, Status::InvalidArgument(
+                       "--service is not implemented yet: run perch optimize in-process "
+                       "(--threads N)"));
+  }
+  if (o.threads < 0) return fail(2, Status::InvalidArgument("--threads must be >= 1"));
+  auto problem = optimize::LoadOptimizeSpec(o.spec);
+  if (!problem.ok()) return fail(2, problem.status());
+  if (Status st = CheckOut(o.out, o.force); !st.ok()) return fail(2, st);
+  optimize::OptimizeOptions options;
+  options.out_dir = o.out;
+  options.threads = o.threads > 0
+                        ? o.threads
+                        : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  options.stop = &g_stop;
+  options.quiet = o.quiet;
+  g_stop = false;
+  std::signal(SIGINT, OnInterrupt);
+  std::signal(SIGTERM, OnInterrupt);
+  auto outcome = optimize::RunOptimization(*problem, options);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (!outcome.ok()) return fail(1, outcome.status());
+  std::printf("%s: %d evaluations, %llu trajectories in %.1f s%s\n", problem->spec.name().c_str(),
+              outcome->evaluations, static_cast<unsigned long long>(outcome->trajectories),
+              outcome->seconds, outcome->interrupted ? " - interrupted" : "");
+  std::printf("design: %s/design.yaml; report: %s/report.md\n", o.out.c_str(), o.out.c_str());
+  if (outcome->interrupted) {
+    std::printf("interrupted: design.yaml holds the best design found so far\n");
+    return 130;
+  }
+  if (!outcome->feasible) {
+    std::printf(
+        "no evaluated design satisfies every constraint (design.yaml: the least "
+        "violating)\n");
+    return 1;
+  }
+  std::printf("%s\n", outcome->gain_confirmed
+                          ? "gain over the base confirmed on fresh draws"
+                          : "no gain over the base confirmed on fresh draws (see report.md)");
+  return 0;
+}
+
+}  // namespace
+
+void AddOptimizeCommand(CLI::App& app, int* exit_code) {
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "optimize", "Search design parameters for the largest, most reliable envelope");
+  cmd->add_option("spec", o->spec, "optimisation spec YAML (client/optimize/OPTIMIZE_FORMAT.md)")
+      ->required();
+  cmd->add_option("--out", o->out, "output directory: new, empty or an earlier optimize output")
+      ->required();
+  cmd->add_option("--threads", o->threads, "worker threads (default: all cores)");
+  cmd->add_flag("--force", o->force, "write into an --out directory that holds something else");
+  cmd->add_flag("--quiet", o->quiet, "no progress output");
+  cmd->add_flag("--service", o->service, "evaluate on the coordinator (not implemented yet)");
+  cmd->callback([o, exit_code] { *exit_code = Run(*o); });
+}
+
+}  // namespace perch::cli

@@ -1,0 +1,65 @@
+// The search: NLopt's ISRES (Runarsson & Yao's improved stochastic ranking evolution
+// strategy, a global method that handles inequality constraints) over the design box, then
+// a COBYLA polish (derivative-free, constrained) from the best point found. Objectives are
+// Monte Carlo estimates on common random numbers: piecewise constant in the design, so no
+// gradient method applies. Coordinates are scaled to [0, 1] for NLopt.
+//
+// Deterministic: ISRES's random numbers come from NLopt's generator seeded with `seed`, the
+// objective is a pure function of the point, so the same problem and seed give the same
+// history. Points already evaluated are not evaluated again (a cache keyed by the exact
+// coordinates).
+//
+// Thread-safety: Search() runs on the calling thread (the objective may use threads).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace perch::optimize {
+
+/// What the objective returns for a point: the value to maximise and the constraint values
+/// (feasible when every one is <= 0; scaled to order 1). `stop` ends the search (the point's
+/// value is then not used).
+struct PointValue {
+  double objective = 0;
+  std::vector<double> constraints;
+  bool stop = false;
+};
+
+struct SearchRecord {
+  std::vector<double> x;  // natural units
+  PointValue value;
+  bool feasible = false;
+  std::string phase;  // "global" or "local"
+};
+
+struct SearchOptions {
+  std::vector<double> lower, upper;
+  std::vector<double> start;  // a point to evaluate first (inside the bounds), may be empty
+  int num_constraints = 0;
+  int evaluations = 60;         // the whole budget (global + local)
+  double local_fraction = 0.3;  // share of it for the COBYLA polish
+  uint64_t seed = 1;
+  /// Called after every new evaluation (for progress and best-so-far output).
+  std::function<void(const std::vector<SearchRecord>&)> on_record;
+};
+
+struct SearchResult {
+  std::vector<SearchRecord> history;  // every point evaluated, in order
+  int best = -1;                      // best feasible record (or, if none, the least violating)
+  bool stopped = false;               // the objective asked to stop
+  bool any_feasible = false;
+};
+
+/// Maximises `f` over the box. `f` is called only with points inside the bounds.
+SearchResult Search(const std::function<PointValue(const std::vector<double>&)>& f,
+                    const SearchOptions& options);
+
+/// The index of the best record of `history` (feasible with the largest objective; if none
+/// is feasible, the one with the smallest total violation); -1 if empty.
+int BestRecord(const std::vector<SearchRecord>& history);
+
+}  // namespace perch::optimize
