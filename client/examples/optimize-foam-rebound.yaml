@@ -1,13 +1,13 @@
 # Design optimisation over the foam dampers and the rebound spring (the paper's future work:
 # "changes in the damping foam and rebound spring systems"; Fig. 11 tries three by hand).
-# Maximises the vertical wall's envelope area (sum of p x cell area) on the main job's grid,
-# uncertainty and launcher scatter, keeping the lowest perching v_n at or below 1.0 m/s
+# Maximises the vertical wall's envelope area (sum of p x cell area) on a wider grid than the
+# main job's (the same uncertainty and launcher scatter), keeping the lowest perching v_n at or below 1.0 m/s
 # (damping raises the speed needed to latch, Sec. IV-A). The three Fig. 11 variants are
 # scored beside the optimum on the same draws and on fresh ones.
 #   build/bin/perch optimize client/examples/optimize-foam-rebound.yaml --out out/optimize
-#   build/bin/perch run client/examples/vertical-wall.yaml --model out/optimize/design.yaml --out out/best
+#   build/bin/perch run client/examples/vertical-wall-wide.yaml --model out/optimize/design.yaml --out out/best
 name: optimize-foam-rebound
-extends: vertical-wall.yaml
+extends: vertical-wall-wide.yaml
 samples_per_cell: 4          # the search's Monte Carlo size per cell (the sweep has 20)
 design:
   - {parameter: foam.normal_damping, lower: 0, upper: 10}        # N s/m (base 2.1)

@@ -74,6 +74,8 @@ struct Row {
   std::vector<double> x;
   Evaluation e;
   bool feasible = false;
+  double elapsed_s = 0;              // wall time since the study started (report only)
+  uint64_t trajectories_so_far = 0;  // of the whole study, this evaluation included
 };
 
 struct Fresh {
@@ -341,11 +343,9 @@ Status Study::WriteJson(const OptimizeOutcome& out) {
                {"feasible", Feasible(base_eval_)}};
   if (Best() >= 0) {
     const Row& b = history_[static_cast<size_t>(Best())];
-    j["best"] = {{"design", design_json(p_.At(b.x, b.choice))},
-                 {"evaluation", b.eval},
-                 {"objective", Num(b.e.objective)},
-                 {"second_objective", Num(b.e.second)},
-                 {"feasible", b.feasible}};
+    j["best"] = {{"design", design_json(p_.At(b.x, b.choice))}, {"evaluation", b.eval},
+                 {"trajectories_to_it", b.trajectories_so_far}, {"objective", Num(b.e.objective)},
+                 {"second_objective", Num(b.e.second)},         {"feasible", b.feasible}};
   }
   j["references"] = nlohmann::json::array();
   for (size_t i = 0; i < p_.references.size() && i < reference_evals_.size(); ++i) {
@@ -406,13 +406,21 @@ Status Study::WriteReport(const OptimizeOutcome& out) {
   if (s.has_second_objective())
     md << "- second objective: " << ObjectiveName(s.second_objective()) << "\n";
   for (const Side& side : sides_) md << "- constraint: " << side.Text() << "\n";
-  md << "- method: NLopt GN_ISRES (global, constrained; " << s.budget().evaluations()
-     << " evaluations per choice, " << Fmt(100 * s.budget().local_fraction(), 3)
-     << "% of them for the polish) then LN_COBYLA polish from the best point; every "
+  md << "- method: the base design and the references evaluated first, then NLopt GN_ISRES "
+        "(global, constrained; "
+     << s.budget().evaluations() << " evaluations per choice, "
+     << Fmt(100 * s.budget().local_fraction(), 3)
+     << "% of them for the polish), then an LN_COBYLA polish from the best point; every "
         "candidate on the same draws (common random numbers, seed "
      << seed_ << ")\n";
   md << "- " << out.evaluations << " evaluations, " << out.trajectories << " trajectories, "
-     << Fmt(seconds_, 3) << " s on " << o_.threads << " thread(s)\n\n";
+     << Fmt(seconds_, 3) << " s on " << o_.threads << " thread(s)";
+  if (Best() >= 0) {
+    const Row& b = history_[static_cast<size_t>(Best())];
+    md << "; the optimum was reached at evaluation " << b.eval << ", after "
+       << b.trajectories_so_far << " trajectories and " << Fmt(b.elapsed_s, 3) << " s";
+  }
+  md << "\n\n";
   md << "## Designs on the search's draws\n\n| design |";
   for (const std::string& n : p_.names) md << " " << n << " |";
   if (!p_.choices.empty()) md << " gripper |";
@@ -536,9 +544,17 @@ StatusOr<OptimizeOutcome> Study::Run() {
     SearchOptions so;
     so.lower = p_.lower;
     so.upper = p_.upper;
-    so.start = p_.base_values;
-    for (size_t i = 0; i < so.start.size(); ++i) {
-      so.start[i] = std::clamp(so.start[i], so.lower[i], so.upper[i]);
+    // Starts: the base (clipped to the bounds), then the references of this choice.
+    std::vector<double> start = p_.base_values;
+    for (size_t i = 0; i < start.size(); ++i) {
+      start[i] = std::clamp(start[i], so.lower[i], so.upper[i]);
+    }
+    so.starts.push_back(start);
+    for (const NamedDesign& r : p_.references) {
+      if (choice >= 0 && r.design.gripper != p_.choices[static_cast<size_t>(choice)]) continue;
+      std::vector<double> x;
+      for (const Assignment& a : r.design.values) x.push_back(a.value);
+      so.starts.push_back(x);
     }
     so.num_constraints = static_cast<int>(sides_.size());
     so.evaluations = p_.spec.budget().evaluations();
@@ -560,6 +576,9 @@ StatusOr<OptimizeOutcome> Study::Run() {
       r.x = x;
       r.e = e;
       r.feasible = Feasible(e);
+      r.elapsed_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+      r.trajectories_so_far = ev_.trajectories();
       history_.push_back(r);
       return v;
     };

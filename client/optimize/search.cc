@@ -123,15 +123,19 @@ SearchResult Search(const std::function<PointValue(const std::vector<double>&)>&
   const int local = static_cast<int>(std::lround(options.evaluations * options.local_fraction));
   int global = options.evaluations - local;
   std::vector<double> u(n, 0.5);
-  if (!options.start.empty()) {
-    for (size_t i = 0; i < n; ++i) {
-      u[i] = (options.start[i] - options.lower[i]) / (options.upper[i] - options.lower[i]);
-    }
+  for (const std::vector<double>& start : options.starts) {
+    if (result.stopped || global <= 0) break;
     c.budget_left = 1;
     try {
-      c.At(c.Natural(u.data(), n));
-      --global;
+      const size_t before = result.history.size();
+      c.At(start);
+      if (result.history.size() > before) --global;
     } catch (const nlopt::forced_stop&) {
+    }
+  }
+  if (!options.starts.empty()) {
+    for (size_t i = 0; i < n; ++i) {
+      u[i] = (options.starts[0][i] - options.lower[i]) / (options.upper[i] - options.lower[i]);
     }
   }
   nlopt::srand(options.seed);

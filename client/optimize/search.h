@@ -38,7 +38,10 @@ struct SearchRecord {
 
 struct SearchOptions {
   std::vector<double> lower, upper;
-  std::vector<double> start;  // a point to evaluate first (inside the bounds), may be empty
+  /// Points evaluated first, in order (inside the bounds; e.g. the base design and known
+  /// designs): they are candidates like any other, and the polish starts from the best
+  /// point found, so the search never ends below the best of them.
+  std::vector<std::vector<double>> starts;
   int num_constraints = 0;
   int evaluations = 60;         // the whole budget (global + local)
   double local_fraction = 0.3;  // share of it for the COBYLA polish

@@ -131,6 +131,31 @@ for a in front:  # no front point dominates another
                     float(b["second_objective"]) > float(a["second_objective"]))
 PY
 
+# --- a robust objective: a lower quantile over parameter draws --------------------------------
+cat >"$tmp/robust.yaml" <<YAML
+name: robust
+extends: sweep.yaml
+design:
+  - {parameter: rebound.stiffness, lower: 10, upper: 300}
+objective:
+  kind: expected_success
+  approach: {normal_velocity_mean: 2.4, normal_velocity_sd: 0.5, samples: 40}
+  robust: {quantile: 0.25, draws: 4}
+second_objective:
+  kind: expected_success
+  approach: {normal_velocity_mean: 2.4, normal_velocity_sd: 0.5, samples: 40}
+budget: {evaluations: 3, fresh_seeds: 2, sensitivity_trajectories: 0}
+YAML
+"$perch" optimize "$tmp/robust.yaml" --out "$tmp/robust" --threads 2 --quiet >/dev/null 2>"$tmp/err" || { fail "robust run"; cat "$tmp/err"; }
+python3 - "$tmp/robust" <<'PY' && ok "robust objective: the 0.25 quantile over 4 parameter draws lies below the plain mean" || fail "robust"
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1] + "/history.csv")))
+assert rows
+for r in rows:  # lower quantile of per-draw values vs P(success) over all draws together
+    assert float(r["objective"]) <= float(r["second_objective"]) + 0.05, r
+assert any(float(r["objective"]) < float(r["second_objective"]) for r in rows), rows
+PY
+
 # --- design.yaml is a model overlay perch run --model takes: the optimiser's envelope --------
 if "$perch" run "$tmp/sweep.yaml" --model "$tmp/t1/design.yaml" --out "$tmp/run" --quiet >/dev/null 2>"$tmp/err" &&
    cmp -s "$tmp/run/envelope.csv" "$tmp/t1/envelope/envelope.csv"; then

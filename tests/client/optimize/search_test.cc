@@ -28,7 +28,7 @@ SearchOptions QuadraticOptions(uint64_t seed) {
   SearchOptions o;
   o.lower = {0, 0};
   o.upper = {1, 1};
-  o.start = {0.9, 0.1};
+  o.starts = {{0.9, 0.1}};
   o.num_constraints = 1;
   o.evaluations = 400;
   o.local_fraction = 0.4;
