@@ -57,8 +57,26 @@ StatusOr<perch::v1::SweepSpec> Evaluator::DesignSweep(const Design& design) cons
 }
 
 runner::LocalRunResult Evaluator::Run(const perch::v1::SweepSpec& spec) {
+  if (remote_) {
+    runner::LocalRunResult r;
+    if (!failure_.ok() || (stop_ && stop_->load())) return r;
+    auto cells = remote_(spec);
+    if (!cells.ok()) {
+      failure_ = cells.status().WithContext("the service");
+      return r;
+    }
+    r.cells = std::move(*cells);
+    for (const auto& c : r.cells) r.done += c.n;
+    r.total = r.done;
+    r.complete = true;
+    trajectories_ += r.done;
+    return r;
+  }
   auto program = runner::SweepProgram::Make(spec);
-  if (!program.ok()) return {};
+  if (!program.ok()) {
+    failure_ = program.status();
+    return {};
+  }
   runner::LocalRunOptions options;
   options.threads = std::max(1, threads_);
   options.stop = stop_;

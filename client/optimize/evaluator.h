@@ -12,6 +12,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -39,10 +40,17 @@ struct Evaluation {
 /// streams: fresh re-scoring replicates, the robust objective's parameter draws.
 uint64_t DeriveSeed(uint64_t seed, uint64_t label);
 
+/// Runs a resolved sweep elsewhere (the distributed service) and returns its cells.
+using SweepRunner =
+    std::function<StatusOr<std::vector<runner::CellAggregate>>(const perch::v1::SweepSpec&)>;
+
 class Evaluator {
  public:
-  Evaluator(const Problem& problem, int threads, const std::atomic<bool>* stop)
-      : problem_(problem), threads_(threads), stop_(stop) {}
+  /// Sweeps run in this process on `threads` threads, or through `remote` when set (the
+  /// same cells: envelopes are byte-identical wherever they run).
+  Evaluator(const Problem& problem, int threads, const std::atomic<bool>* stop,
+            SweepRunner remote = {})
+      : problem_(problem), threads_(threads), stop_(stop), remote_(std::move(remote)) {}
 
   /// Scores `design` with every draw keyed by `seed` (the sweep's seed for the search).
   Evaluation Evaluate(const Design& design, uint64_t seed);
@@ -54,6 +62,8 @@ class Evaluator {
   runner::LocalRunResult Run(const perch::v1::SweepSpec& spec);
 
   uint64_t trajectories() const { return trajectories_; }
+  /// Set when a remote run failed (the study then stops: it is not the design's fault).
+  const Status& failure() const { return failure_; }
 
  private:
   double ObjectiveValue(const perch::v1::Objective& o, const perch::v1::SweepSpec& s, uint64_t seed,
@@ -65,6 +75,8 @@ class Evaluator {
   const Problem& problem_;
   int threads_;
   const std::atomic<bool>* stop_;
+  SweepRunner remote_;
+  Status failure_;
   uint64_t trajectories_ = 0;
 };
 

@@ -109,7 +109,7 @@ Interval PairedInterval(const std::vector<double>& a, const std::vector<double>&
 class Study {
  public:
   Study(const Problem& p, const OptimizeOptions& o)
-      : p_(p), o_(o), ev_(p, o.threads, o.stop), seed_(p.base.seed()) {
+      : p_(p), o_(o), ev_(p, o.threads, o.stop, o.remote), seed_(p.base.seed()) {
     for (const auto& c : p.spec.constraints()) {
       if (c.has_max()) sides_.push_back({&c, true});
       if (c.has_min()) sides_.push_back({&c, false});
@@ -216,7 +216,9 @@ Status Study::WriteProgress() {
   const Row& b = history_[static_cast<size_t>(Best())];
   std::vector<std::string> header = {
       "perch optimize: " + p_.spec.name() + " - the best design " +
-          (o_.stop && o_.stop->load() ? "found before the interruption" : "found so far"),
+          (o_.stop && o_.stop->load() ? "found before the interruption"
+           : verdict_.empty()         ? "found so far"
+                                      : "found"),
       "evaluation " + std::to_string(b.eval) + " of the search (" + b.phase + "), objective " +
           ObjectiveName(p_.spec.objective()) + " = " + Fmt(b.e.objective, 6) +
           " on the search's draws" + (b.feasible ? "" : " (INFEASIBLE: violates a constraint)"),
@@ -516,6 +518,11 @@ StatusOr<OptimizeOutcome> Study::Run() {
   };
   auto finish = [&](bool interrupted) -> StatusOr<OptimizeOutcome> {
     out.interrupted = interrupted;
+    if (!ev_.failure().ok()) {
+      // Not the design's fault (e.g. the coordinator went away): keep what is known, fail.
+      (void)WriteProgress();
+      return ev_.failure();
+    }
     out.evaluations = static_cast<int>(history_.size());
     out.trajectories = ev_.trajectories();
     seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();

@@ -12,6 +12,7 @@
 #include <atomic>
 #include <string>
 
+#include "client/optimize/evaluator.h"
 #include "client/optimize/spec_loader.h"
 #include "common/util/status.h"
 
@@ -22,6 +23,8 @@ struct OptimizeOptions {
   int threads = 1;
   const std::atomic<bool>* stop = nullptr;
   bool quiet = false;
+  /// Set: every sweep runs on the distributed service (`--service`), else in this process.
+  SweepRunner remote;
 };
 
 struct OptimizeOutcome {

@@ -10,6 +10,7 @@
 #include <string>
 #include <thread>
 
+#include "client/cli/service_commands.h"
 #include "client/optimize/optimize.h"
 #include "client/optimize/spec_loader.h"
 
@@ -32,6 +33,7 @@ struct Options {
   bool force = false;
   bool quiet = false;
   bool service = false;
+  ServiceFlags flags;
 };
 
 // New, empty, or an earlier output of perch optimize (it holds optimize.json or history.csv).
@@ -57,11 +59,6 @@ int Run(const Options& o) {
     std::fprintf(stderr, "perch optimize: %s\n", st.message().c_str());
     return code;
   };
-  if (o.service) {
-    return fail(2, Status::InvalidArgument(
-                       "--service is not implemented yet: run perch optimize in-process "
-                       "(--threads N)"));
-  }
   if (o.threads < 0) return fail(2, Status::InvalidArgument("--threads must be >= 1"));
   auto problem = optimize::LoadOptimizeSpec(o.spec);
   if (!problem.ok()) return fail(2, problem.status());
@@ -73,6 +70,12 @@ int Run(const Options& o) {
                         : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   options.stop = &g_stop;
   options.quiet = o.quiet;
+  if (o.service) {
+    const ServiceFlags flags = o.flags;
+    options.remote = [flags](const perch::v1::SweepSpec& spec) {
+      return RunOnService(flags, spec);
+    };
+  }
   g_stop = false;
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
@@ -113,7 +116,10 @@ void AddOptimizeCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--threads", o->threads, "worker threads (default: all cores)");
   cmd->add_flag("--force", o->force, "write into an --out directory that holds something else");
   cmd->add_flag("--quiet", o->quiet, "no progress output");
-  cmd->add_flag("--service", o->service, "evaluate on the coordinator (not implemented yet)");
+  cmd->add_flag("--service", o->service,
+                "run every evaluation's sweeps on the coordinator (results identical to "
+                "in-process)");
+  AddServiceFlags(cmd, &o->flags);
   cmd->callback([o, exit_code] { *exit_code = Run(*o); });
 }
 

@@ -231,7 +231,4 @@ assert "**Interrupted**" in open(d + "/report.md").read()
 assert not glob.glob(d + "/*.tmp") and not glob.glob(d + "/*.part")
 PY
 
-"$perch" optimize "$tmp/spec.yaml" --out "$tmp/svc" --service >/dev/null 2>"$tmp/err"
-[ $? = 2 ] && grep -q "not implemented" "$tmp/err" && ok "--service: refused, not implemented (exit 2)" || fail "--service"
-
 finish optimize_cli_test
