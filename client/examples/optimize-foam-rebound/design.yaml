@@ -1,4 +1,4 @@
-# perch optimize: optimize-foam-rebound - the best design found so far
+# perch optimize: optimize-foam-rebound - the best design found
 # evaluation 76 of the search (local), objective success area = 10.985 on the search's draws
 # base sweep client/examples/vertical-wall-wide.yaml; run it with
 #   perch run client/examples/vertical-wall-wide.yaml --model out/optimize-foam-rebound/design.yaml --out DIR
