@@ -125,15 +125,17 @@ StatusOr<perch::v1::SweepSpec> ApplyModelOverlay(const perch::v1::SweepSpec& res
     PERCH_RETURN_IF_ERROR(config::ValidateRanges(*m).WithContext(source + ": in configuration " +
                                                                  spec.configurations(c).name()));
   }
-  // The overlay's numeric leaves that the sweep samples: re-centre those entries.
+  // Sampled parameters the overlay sets, or changes through a preset: re-centre them.
   std::vector<std::string> leaves;
   Leaves(overlay, "", &leaves);
   const perch::v1::Model& first = spec.configurations(0).resolved_model();
+  const perch::v1::Model& before = resolved.configurations(0).resolved_model();
   for (int i = 0; i < spec.uncertainty_size(); ++i) {
     const std::string& p = spec.uncertainty(i).parameter();
-    if (std::find(leaves.begin(), leaves.end(), p) == leaves.end()) continue;
     auto path = config::ResolveDoublePath(perch::v1::Model::descriptor(), p);
     if (!path.ok()) continue;
+    const bool set = std::find(leaves.begin(), leaves.end(), p) != leaves.end();
+    if (!set && config::GetDouble(first, *path) == config::GetDouble(before, *path)) continue;
     const config::FieldRange range = config::RangeOf(path->fields.back());
     *spec.mutable_uncertainty(i) = RecentreDistribution(
         spec.uncertainty(i), config::GetDouble(first, *path), range.min, range.max);

@@ -10,6 +10,7 @@
 #include "client/optimize/design_overlay.h"
 #include "client/optimize/sensitivity.h"
 #include "client/optimize/spec_loader.h"
+#include "client/sweep/sweep_loader.h"
 
 namespace perch::optimize {
 namespace {
@@ -174,6 +175,35 @@ TEST(DesignOverlayTest, DesignYamlReadsBackAsTheSameDoubles) {
   EXPECT_EQ(node["foam"]["normal_damping"].as<double>(), 4.1828208705595848);
   EXPECT_EQ(node["rebound"]["stiffness"].as<double>(), 1.0 / 3);
   EXPECT_EQ(node["gripper"]["preset"].as<std::string>(), "microspine");
+}
+
+TEST(DesignOverlayTest, ReCentresWhatTheOverlaySetsOrAPresetChanges) {
+  auto sweep =
+      cli::LoadSweep(std::string(PERCH_SOURCE_DIR) + "/client/examples/vertical-wall.yaml");
+  ASSERT_TRUE(sweep.ok()) << sweep.status().message();
+  auto find = [](const perch::v1::SweepSpec& s, const std::string& p) {
+    for (const auto& d : s.uncertainty()) {
+      if (d.parameter() == p) return d;
+    }
+    return perch::v1::Distribution();
+  };
+  auto out = ApplyModelOverlay(
+      *sweep, YAML::Load("foam: {normal_damping: 4.2}\ngripper: {preset: microspine}"), "o.yaml");
+  ASSERT_TRUE(out.ok()) << out.status().message();
+  const auto& m = out->configurations(0).resolved_model();
+  EXPECT_EQ(m.foam().normal_damping(), 4.2);
+  EXPECT_EQ(find(*out, "foam.normal_damping").median(), 4.2);
+  // The preset's stroke, not the base's, is the centre of the stroke's uncertainty.
+  EXPECT_NE(m.gripper().truss().stroke(),
+            sweep->configurations(0).resolved_model().gripper().truss().stroke());
+  EXPECT_EQ(find(*out, "gripper.truss.stroke").mean(), m.gripper().truss().stroke());
+  EXPECT_EQ(find(*out, "gripper.truss.stroke").sd(), find(*sweep, "gripper.truss.stroke").sd());
+  // Untouched entries stay as they were.
+  EXPECT_EQ(find(*out, "wall.normal_damping").mean(), find(*sweep, "wall.normal_damping").mean());
+  // A bad overlay names its file and line.
+  auto bad = ApplyModelOverlay(*sweep, YAML::Load("foam:\n  normal_dampign: 1"), "o.yaml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("o.yaml:2:"), std::string::npos) << bad.status().message();
 }
 
 }  // namespace
