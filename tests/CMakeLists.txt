@@ -71,7 +71,7 @@ add_test(NAME run_cli_test
 add_executable(perch-dds-inject service/dds_inject.cc)
 target_link_libraries(perch-dds-inject PRIVATE perch_transport perch_store CLI11::CLI11)
 foreach(t distributed worker_death coordinator_death two_hosts bad_input store_failure hung_worker
-          calibrate_service forged_result bench_worker
+          calibrate_service forged_result bench_worker optimize_service
           coordinator_restarts loaded_machine schema_migration)
   add_test(NAME service_${t}_test
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/test_${t}.py)
@@ -85,3 +85,10 @@ perch_test(coordinator_test SOURCES service/coordinator_test.cc
 add_subdirectory(deploy)
 add_subdirectory(security)
 add_subdirectory(twin)
+
+# Design optimisation (issue 16): the search on problems with known optima, Morris, overlays;
+# the CLI with real runs (bad specs, threads, --model, SIGINT).
+perch_test(optimize_search_test SOURCES client/optimize/search_test.cc LIBS perch_optimize)
+add_test(NAME optimize_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/optimize/optimize_cli_test.sh
+                 $<TARGET_FILE:perch> ${CMAKE_SOURCE_DIR})
