@@ -50,6 +50,7 @@ add_library(perch_cli_lib STATIC
   cli/run_command.cc
   cli/run_state.cc
   cli/samples_csv.cc
+  cli/serve_command.cc
   cli/service_commands.cc
   cli/simulate_command.cc
   cli/trace_csv.cc
@@ -62,6 +63,8 @@ target_link_libraries(perch_cli_lib PUBLIC perch_sim perch_runner perch_envelope
 # The calibration library uses the CLI's model and sweep loading; the CLI uses calibration.
 target_link_libraries(perch_calibration PUBLIC perch_cli_lib)
 target_link_libraries(perch_cli_lib PUBLIC perch_calibration)
+# `perch serve` uses the REST API (service/api), which uses the CLI's outputs and loader.
+target_link_libraries(perch_cli_lib PUBLIC perch_api)
 
 add_executable(perch cli/main.cc)
 target_link_libraries(perch PRIVATE perch_cli_lib)

@@ -26,6 +26,8 @@ PACKAGES=(
   iproute2 procps openssl python3
   python3-yaml yamllint docker-compose systemd
   python3-pandas zsh bash-completion man-db
+  # the dashboard's browser tests (tests/web) and the REST API's TLS (cpp-httplib + OpenSSL)
+  chromium chromium-driver python3-selenium libssl-dev
 )
 
 log() { printf '[setup] %s\n' "$*"; }

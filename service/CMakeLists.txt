@@ -32,3 +32,30 @@ target_link_libraries(perch_service_client PUBLIC perch_transport perch_store)
 
 add_executable(perch-coordinator coordinator/coordinator_main.cc)
 target_link_libraries(perch-coordinator PRIVATE perch_coordinator CLI11::CLI11 PkgConfig::HTTPLIB)
+
+# The REST API, its live events and the dashboard page (service/api/API.md), shared by the
+# coordinator (--api-port) and `perch serve DIR...`. The page and the OpenAPI document are
+# compiled in (no files to install, no JavaScript build).
+set(PERCH_API_ASSETS ${CMAKE_SOURCE_DIR}/service/api/dashboard.html
+                     ${CMAKE_SOURCE_DIR}/service/api/openapi.yaml)
+file(READ ${CMAKE_SOURCE_DIR}/service/api/dashboard.html PERCH_DASHBOARD_HTML)
+file(READ ${CMAKE_SOURCE_DIR}/service/api/openapi.yaml PERCH_OPENAPI_YAML)
+file(WRITE ${CMAKE_BINARY_DIR}/generated/api_assets.h.in
+  "// Generated from service/api/dashboard.html and openapi.yaml.\n#pragma once\n"
+  "inline constexpr const char* kDashboardHtml = R\"perchweb(@PERCH_DASHBOARD_HTML@)perchweb\";\n"
+  "inline constexpr const char* kOpenApiYaml = R\"perchweb(@PERCH_OPENAPI_YAML@)perchweb\";\n")
+configure_file(${CMAKE_BINARY_DIR}/generated/api_assets.h.in
+               ${CMAKE_BINARY_DIR}/generated/api_assets.h @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PERCH_API_ASSETS})
+
+add_library(perch_api STATIC api/rest_api.cc api/api_token.cc api/envelope_files.cc
+            api/directory_source.cc)
+target_include_directories(perch_api PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+# envelope/outputs.cc (the files `perch run` writes) lives in the CLI library.
+target_link_libraries(perch_api PUBLIC perch_envelope perch_plot perch_proto perch_cli_lib
+                      PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+
+add_library(perch_api_coordinator STATIC api/coordinator_source.cc api/coordinator_api.cc)
+target_link_libraries(perch_api_coordinator PUBLIC perch_api perch_coordinator perch_cli_lib
+                      CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(perch-coordinator PRIVATE perch_api_coordinator)

@@ -70,11 +70,20 @@ add_executable(perch-dds-inject service/dds_inject.cc)
 target_link_libraries(perch-dds-inject PRIVATE perch_transport perch_store CLI11::CLI11)
 foreach(t distributed worker_death coordinator_death two_hosts bad_input store_failure hung_worker
           calibrate_service forged_result bench_worker
-          coordinator_restarts loaded_machine schema_migration)
+          coordinator_restarts loaded_machine schema_migration rest_api api_events)
   add_test(NAME service_${t}_test
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/test_${t}.py)
   set_tests_properties(service_${t}_test PROPERTIES
     ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
+    TIMEOUT 600 RUN_SERIAL TRUE)
+endforeach()
+# The dashboard in Debian's chromium (chromedriver, python3-selenium): screenshots in
+# test-output/web/ of the build directory.
+foreach(case live hover compare serve)
+  add_test(NAME web_dashboard_${case}_test
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/web/test_dashboard.py ${case})
+  set_tests_properties(web_dashboard_${case}_test PROPERTIES
+    ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR};PERCH_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output/web"
     TIMEOUT 600 RUN_SERIAL TRUE)
 endforeach()
 perch_test(coordinator_test SOURCES service/coordinator_test.cc

@@ -13,6 +13,7 @@
 #include "client/cli/help_export.h"
 #include "client/cli/params_command.h"
 #include "client/cli/run_command.h"
+#include "client/cli/serve_command.h"
 #include "client/cli/service_commands.h"
 #include "client/cli/simulate_command.h"
 
@@ -68,6 +69,7 @@ int main(int argc, char** argv) {
   perch::cli::AddWatchCommand(app, &exit_code);
   perch::cli::AddCancelCommand(app, &exit_code);
   perch::cli::AddWorkersCommand(app, &exit_code);
+  perch::cli::AddServeCommand(app, &exit_code);
   perch::cli::AddHelpExportCommands(app, &exit_code);
   CheckNumbers(&app);
   try {

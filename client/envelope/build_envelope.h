@@ -10,6 +10,11 @@
 
 namespace perch::envelope {
 
+/// The statistics of cell `cell` of `layout` from its aggregate (what BuildEnvelope puts in
+/// Envelope::cells[cell]); the REST API's live feed sends single cells with it.
+CellStats BuildCellStats(const runner::SweepLayout& layout, uint32_t cell,
+                         const runner::CellAggregate& a);
+
 /// `cells` is indexed like layout's cells (missing cells have n = 0).
 Envelope BuildEnvelope(const std::string& sweep_name, const runner::SweepLayout& layout,
                        const std::vector<runner::CellAggregate>& cells);

@@ -181,6 +181,40 @@ Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_n
   return WriteFile(path, j.dump(1) + "\n");
 }
 
+nlohmann::ordered_json PanelJson(const Panel& p) {
+  return {{"configuration", p.configuration},
+          {"surface_angle_deg", p.surface_angle},
+          {"pitch_deg", p.pitch},
+          {"normal_velocities", p.normal_velocities},
+          {"tangential_velocities", p.tangential_velocities}};
+}
+
+nlohmann::ordered_json CellJson(const CellStats& c) {
+  nlohmann::ordered_json counts;
+  for (sim::Outcome o : sim::kAllOutcomes) {
+    counts[std::string(sim::OutcomeName(o))] = c.counts[sim::OutcomeIndex(o)];
+  }
+  return nlohmann::ordered_json(
+      {{"panel", c.panel},
+       {"vn_index", c.vn_index},
+       {"vt_index", c.vt_index},
+       {"normal_velocity", c.normal_velocity},
+       {"tangential_velocity", c.tangential_velocity},
+       {"n", c.n},
+       {"k", c.k},
+       {"counts", counts},
+       {"p_hat", Num(c.p_hat)},
+       {"wilson", {Num(c.wilson_lo), Num(c.wilson_hi)}},
+       {"jeffreys", {Num(c.jeffreys_lo), Num(c.jeffreys_hi)}},
+       {"dominant_failure",
+        c.has_failure ? nlohmann::ordered_json(std::string(sim::OutcomeName(c.dominant_failure)))
+                      : nlohmann::ordered_json()},
+       {"uncertain_boundary", c.uncertain()},
+       {"mean_peak_rebound_force_n", Num(c.mean_peak_rebound_force)},
+       {"mean_limit_margin", Num(c.mean_limit_margin)},
+       {"mean_latch_time_s", Num(c.mean_latch_time)}});
+}
+
 Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
                          const perch::v1::SweepSpec& resolved, const std::string& path) {
   nlohmann::ordered_json j;
@@ -202,39 +236,9 @@ Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
   }
   j["sweep"] = nlohmann::ordered_json::parse(spec_json);
   j["panels"] = nlohmann::ordered_json::array();
-  for (const Panel& p : env.panels) {
-    j["panels"].push_back({{"configuration", p.configuration},
-                           {"surface_angle_deg", p.surface_angle},
-                           {"pitch_deg", p.pitch},
-                           {"normal_velocities", p.normal_velocities},
-                           {"tangential_velocities", p.tangential_velocities}});
-  }
+  for (const Panel& p : env.panels) j["panels"].push_back(PanelJson(p));
   j["cells"] = nlohmann::ordered_json::array();
-  for (const CellStats& c : env.cells) {
-    nlohmann::ordered_json counts;
-    for (sim::Outcome o : sim::kAllOutcomes) {
-      counts[std::string(sim::OutcomeName(o))] = c.counts[sim::OutcomeIndex(o)];
-    }
-    j["cells"].push_back(
-        {{"panel", c.panel},
-         {"vn_index", c.vn_index},
-         {"vt_index", c.vt_index},
-         {"normal_velocity", c.normal_velocity},
-         {"tangential_velocity", c.tangential_velocity},
-         {"n", c.n},
-         {"k", c.k},
-         {"counts", counts},
-         {"p_hat", Num(c.p_hat)},
-         {"wilson", {Num(c.wilson_lo), Num(c.wilson_hi)}},
-         {"jeffreys", {Num(c.jeffreys_lo), Num(c.jeffreys_hi)}},
-         {"dominant_failure",
-          c.has_failure ? nlohmann::ordered_json(std::string(sim::OutcomeName(c.dominant_failure)))
-                        : nlohmann::ordered_json()},
-         {"uncertain_boundary", c.uncertain()},
-         {"mean_peak_rebound_force_n", Num(c.mean_peak_rebound_force)},
-         {"mean_limit_margin", Num(c.mean_limit_margin)},
-         {"mean_latch_time_s", Num(c.mean_latch_time)}});
-  }
+  for (const CellStats& c : env.cells) j["cells"].push_back(CellJson(c));
   return WriteFile(path, j.dump(1) + "\n");
 }
 

@@ -5,6 +5,7 @@
 // function of the envelope and provenance, so equal envelopes give byte-identical files.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "client/envelope/envelope.h"
@@ -42,6 +43,11 @@ Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_n
                                 const std::string& path);
 Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
                          const perch::v1::SweepSpec& resolved, const std::string& path);
+
+/// One panel as envelope.json writes it in "panels".
+nlohmann::ordered_json PanelJson(const Panel& p);
+/// One cell as envelope.json writes it in "cells" (panel, vn_index, ..., means).
+nlohmann::ordered_json CellJson(const CellStats& c);
 
 /// Reads envelope.json (written by WriteEnvelopeJson); `spec` and `prov` are optional.
 StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov = nullptr,

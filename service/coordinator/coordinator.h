@@ -97,6 +97,12 @@ class Coordinator {
   Status AddSamples(const std::string& sweep_id, const std::vector<uint32_t>& cells,
                     uint32_t first_sample, uint32_t extra);
 
+  /// Executes one client request and returns its reply (what HandleRequest sends, without
+  /// the DDS round trip or the reply cache): the coordinator's own REST API
+  /// (service/api/) calls it on the coordinator's thread, so submits, cancels and queries
+  /// are checked and stored exactly as those of `perch` over DDS.
+  perch::v1::ClientReply Answer(const perch::v1::ClientRequest& req);
+
   /// A copy of the metrics (thread-safe).
   CoordinatorMetrics snapshot() const;
   uint64_t epoch() const { return epoch_; }
@@ -146,6 +152,7 @@ class Coordinator {
   void HandleWorkerStatus(const Message& m);
   void HandleResult(const Message& m);
   void HandleRequest(const Message& m);
+  perch::v1::ClientReply Execute(const perch::v1::ClientRequest& req);
   void Reject(const std::string& reason);
   void LoseWorker(uint64_t id, const char* why);
   /// True if `m` was written by worker `w`'s own participant, in its name.

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "build_info.h"
+#include "service/api/coordinator_api.h"
 #include "service/coordinator/coordinator.h"
 #include "service/coordinator/metrics.h"
 #include "service/store/store.h"
@@ -149,6 +150,8 @@ int main(int argc, char** argv) {
                  "serve /metrics (Prometheus) and /healthz on this port (0: off)");
   app.add_option("--metrics-address", metrics_address, "address to serve metrics on")
       ->capture_default_str();
+  perch::api::CoordinatorApiFlags api_flags;
+  perch::api::AddCoordinatorApiFlags(app, &api_flags);
   app.set_version_flag("--version", std::string("perch-coordinator ") + perch::kPerchVersion +
                                         " (" + perch::kGitCommit + ")");
   try {
@@ -213,9 +216,23 @@ int main(int argc, char** argv) {
     http_thread = std::thread([&] { http.listen_after_bind(); });
     spdlog::info("metrics on http://{}:{}/metrics", metrics_address, metrics_port);
   }
+  // The REST API and dashboard (service/api/): its requests run on this thread, in Pump().
+  std::unique_ptr<perch::api::CoordinatorApi> api;
+  if (api_flags.port > 0) {
+    auto started = perch::api::CoordinatorApi::Start(api_flags, db);
+    if (!started.ok()) {
+      std::fprintf(stderr, "perch-coordinator: %s\n", started.status().message().c_str());
+      return 2;
+    }
+    api = std::move(*started);
+  }
   spdlog::info("coordinator ready on DDS domain {}", bo.domain);
-  while (!g_stop.load()) coordinator.Step(20);
+  while (!g_stop.load()) {
+    coordinator.Step(20);
+    if (api) api->Pump(coordinator);
+  }
   spdlog::info("coordinator stopping");
+  api.reset();
   if (http_thread.joinable()) {
     http.stop();
     http_thread.join();

@@ -123,6 +123,35 @@ void Coordinator::HandleRequest(const Message& m) {
     Reply(cached->second);  // a resent request: answer again, do not execute again
     return;
   }
+  perch::v1::ClientReply reply = Execute(req);
+  if (req.body_case() == perch::v1::ClientRequest::BODY_NOT_SET) Reject("malformed_request");
+  Reply(reply);
+  // Envelope pages are idempotent and large: a resent one is simply read again.
+  if (req.body_case() == perch::v1::ClientRequest::kEnvelope) return;
+  if (!replies_.count(req.client_id())) {
+    reply_order_.push_back(req.client_id());
+    if (reply_order_.size() > 256) {
+      replies_.erase(reply_order_.front());
+      reply_order_.pop_front();
+    }
+  }
+  replies_[req.client_id()] = std::move(reply);
+}
+
+perch::v1::ClientReply Coordinator::Answer(const perch::v1::ClientRequest& req) {
+  // Between steps no transaction is open: this request's writes get one of their own.
+  const bool own = store_ok_ && !store_->in_transaction();
+  if (own) {
+    if (Status st = store_->Begin(); !st.ok()) SetStoreError(st);
+  }
+  perch::v1::ClientReply reply = Execute(req);
+  if (own && store_->in_transaction()) {
+    if (Status st = store_->Commit(); !st.ok()) SetStoreError(st);
+  }
+  return reply;
+}
+
+perch::v1::ClientReply Coordinator::Execute(const perch::v1::ClientRequest& req) {
   perch::v1::ClientReply reply;
   reply.set_client_id(req.client_id());
   reply.set_request_id(req.request_id());
@@ -227,19 +256,8 @@ void Coordinator::HandleRequest(const Message& m) {
     default:
       reply.set_ok(false);
       reply.set_error("empty request");
-      Reject("malformed_request");
   }
-  Reply(reply);
-  // Envelope pages are idempotent and large: a resent one is simply read again.
-  if (req.body_case() == perch::v1::ClientRequest::kEnvelope) return;
-  if (!replies_.count(req.client_id())) {
-    reply_order_.push_back(req.client_id());
-    if (reply_order_.size() > 256) {
-      replies_.erase(reply_order_.front());
-      reply_order_.pop_front();
-    }
-  }
-  replies_[req.client_id()] = std::move(reply);
+  return reply;
 }
 
 }  // namespace perch::service

@@ -671,6 +671,50 @@ StatusOr<uint64_t> Store::CountResults(const std::string& sweep_id) {
   return n;
 }
 
+Status Store::BeginRead() {
+  if (in_tx_) return Status::Internal("transaction already open");
+  PERCH_RETURN_IF_ERROR(Exec("BEGIN"));
+  in_tx_ = true;
+  return Status::Ok();
+}
+
+StatusOr<std::vector<Store::StoredResult>> Store::ResultsSince(const std::string& sweep_id,
+                                                               int64_t after, int limit) {
+  sqlite3_stmt* st = nullptr;
+  PERCH_RETURN_IF_ERROR(Prepare(
+      "SELECT rowid, cells FROM results WHERE rowid > ? AND sweep_id = ? ORDER BY rowid LIMIT ?",
+      &st));
+  sqlite3_bind_int64(st, 1, after);
+  sqlite3_bind_text(st, 2, sweep_id.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int(st, 3, limit);
+  std::vector<StoredResult> out;
+  int rc = 0;
+  while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+    StoredResult r;
+    r.row = sqlite3_column_int64(st, 0);
+    perch::v1::JobResult cells;
+    cells.ParseFromArray(sqlite3_column_blob(st, 1), sqlite3_column_bytes(st, 1));
+    for (const auto& c : cells.cells()) r.cells.push_back(c.cell());
+    out.push_back(std::move(r));
+  }
+  sqlite3_finalize(st);
+  if (rc != SQLITE_DONE) return Error("read stored results");
+  return out;
+}
+
+StatusOr<int64_t> Store::LastResultRow(const std::string& sweep_id) {
+  sqlite3_stmt* st = nullptr;
+  PERCH_RETURN_IF_ERROR(
+      Prepare("SELECT COALESCE(MAX(rowid), 0) FROM results WHERE sweep_id = ?", &st));
+  sqlite3_bind_text(st, 1, sweep_id.c_str(), -1, SQLITE_TRANSIENT);
+  int64_t row = 0;
+  const int rc = sqlite3_step(st);
+  if (rc == SQLITE_ROW) row = sqlite3_column_int64(st, 0);
+  sqlite3_finalize(st);
+  if (rc != SQLITE_ROW) return Error("read the newest result");
+  return row;
+}
+
 Status Store::Backup(const std::string& path) {
   sqlite3* dest = nullptr;
   if (sqlite3_open(path.c_str(), &dest) != SQLITE_OK) {

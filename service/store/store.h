@@ -94,6 +94,24 @@ class Store {
   /// Number of results stored for a sweep.
   StatusOr<uint64_t> CountResults(const std::string& sweep_id);
 
+  /// A read transaction (deferred BEGIN: takes no write lock, so a reader on a second
+  /// connection never blocks the coordinator; WAL gives it one commit's snapshot). End it
+  /// with Commit() or Rollback().
+  Status BeginRead();
+
+  /// Stored results of a sweep in the order they were stored: each result's row id (which
+  /// only grows as results are inserted) and the cells it covered. Rows with id > `after`,
+  /// at most `limit` of them. The REST API's change feed (service/api/).
+  struct StoredResult {
+    int64_t row = 0;
+    std::vector<uint32_t> cells;
+  };
+  StatusOr<std::vector<StoredResult>> ResultsSince(const std::string& sweep_id, int64_t after,
+                                                   int limit);
+
+  /// The row id of the sweep's newest stored result (0 if none): ResultsSince's position.
+  StatusOr<int64_t> LastResultRow(const std::string& sweep_id);
+
   /// A consistent copy of the database while it is in use (SQLite online backup).
   Status Backup(const std::string& path);
 

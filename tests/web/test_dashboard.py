@@ -1,0 +1,345 @@
+"""The dashboard in a real browser (Debian's chromium + chromedriver through python3-selenium)
+against a real coordinator with real workers on a loopback DDS domain, or `perch serve`.
+
+    test_dashboard.py live|hover|compare|serve
+
+live: the page loads without console errors and its cells appear and change colour (read
+back from the canvas pixels) as the sweep fills. hover: the tooltip of known cells shows the
+k/n and interval of envelope.csv (written by `perch envelope ID --out`, not by the page).
+compare: two sweeps side by side, the gained/lost counts equal to those computed here from
+the two envelope.csv files. serve: `perch serve DIR DIR` (read-only, no coordinator) shows
+`perch run`'s envelopes with the right k/n and refuses submits. Each case saves screenshots in
+$PERCH_TEST_OUTPUT (default: the build's test-output/web)."""
+
+import csv
+import os
+import re
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "service"))
+from api_client import request, wait_api  # noqa: E402
+from harness import Cluster, Failure, check  # noqa: E402
+
+from selenium import webdriver  # noqa: E402
+from selenium.webdriver.chrome.options import Options  # noqa: E402
+from selenium.webdriver.chrome.service import Service  # noqa: E402
+from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
+from selenium.webdriver.common.by import By  # noqa: E402
+
+
+def sweep_text(src, name, samples, replace=()):
+    text = open(os.path.join(src, "client/examples/vertical-wall.yaml")).read()
+    text = text.replace("name: vertical-wall", f"name: {name}")
+    text = re.sub(r"samples_per_cell: \d+", f"samples_per_cell: {samples}", text)
+    for a, b in replace:
+        check(a in text, f"{a} not in the example sweep")
+        text = text.replace(a, b)
+    return text
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+class Browser:
+    def __init__(self, tmp, out_dir, case):
+        self.out_dir, self.case = out_dir, case
+        opts = Options()
+        opts.binary_location = "/usr/bin/chromium"
+        for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--no-proxy-server",
+                    "--window-size=1500,1150", "--disable-dev-shm-usage",
+                    f"--user-data-dir={tmp}/chromium-profile"):
+            opts.add_argument(arg)
+        opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+        self.driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
+        self.driver.set_script_timeout(30)
+
+    def js(self, script, *args):
+        return self.driver.execute_script(script, *args)
+
+    def open(self, url):
+        self.driver.get(url)
+        self.wait("the page is ready", "return window.perch && (window.perch.ready || window.perch.error)")
+        err = self.js("return window.perch.error")
+        check(not err, f"page error: {err}")
+
+    def wait(self, what, script, timeout=60):
+        end = time.time() + timeout
+        while time.time() < end:
+            v = self.js(script)
+            if v:
+                return v
+            time.sleep(0.1)
+        raise Failure(f"browser: timed out waiting for {what}")
+
+    def console_errors(self):
+        return [e for e in self.driver.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
+
+    def screenshot(self, name):
+        path = os.path.join(self.out_dir, f"{self.case}-{name}.png")
+        self.driver.save_screenshot(path)
+        print(f"     screenshot {path}")
+        return path
+
+    def pixel(self, view, cell):
+        """The canvas colour [r, g, b] at the centre of `cell` of view `view`."""
+        return self.js("""
+            const v = window.perch.views[arguments[0]], c = v.cellCenter(arguments[1]);
+            const canvas = v.panels[c.panel].canvas, b = canvas.getBoundingClientRect();
+            const dpr = v.panels[c.panel].dpr;
+            const d = canvas.getContext('2d').getImageData(Math.floor((c.x - b.left) * dpr),
+                                                           Math.floor((c.y - b.top) * dpr), 1, 1).data;
+            return [d[0], d[1], d[2]];""", view, cell)
+
+    def hover(self, view, cell):
+        """Moves the mouse over a cell; returns the tooltip's text."""
+        c = self.js("return window.perch.views[arguments[0]].cellCenter(arguments[1])", view, cell)
+        canvas = self.driver.find_elements(
+            By.CSS_SELECTOR, f".sweep:nth-of-type({view + 1}) canvas")[c["panel"]]
+        rect = self.js("const b = arguments[0].getBoundingClientRect(); return [b.left, b.top, b.width, b.height]",
+                       canvas)
+        dx = c["x"] - (rect[0] + rect[2] / 2)
+        dy = c["y"] - (rect[1] + rect[3] / 2)
+        ActionChains(self.driver).move_to_element_with_offset(canvas, int(round(dx)), int(round(dy))).perform()
+        self.wait("the tooltip", "const t = document.getElementById('tooltip'); return t.style.display === 'block' && "
+                  f"t.dataset.cell === '{cell}'", timeout=10)
+        return self.driver.find_element(By.ID, "tooltip").text
+
+    def quit(self):
+        self.driver.quit()
+
+
+def check_tooltip(text, row):
+    m = re.search(r"k/n = (\d+)/(\d+)", text)
+    check(m, f"no k/n in the tooltip: {text!r}")
+    check((int(m.group(1)), int(m.group(2))) == (int(row["k"]), int(row["n"])),
+          f"tooltip {m.group(0)} but envelope.csv says {row['k']}/{row['n']} (cell {row['cell']})")
+    lo, hi = float(row["wilson_lo"]), float(row["wilson_hi"])
+    check(f"95% Wilson [{lo:.3f}, {hi:.3f}]" in text, f"interval: {text!r} vs {lo:.3f}, {hi:.3f}")
+    dom = row["dominant_failure"] or "none"
+    check(f"dominant failure: {dom}" in text, f"dominant failure: {text!r} vs {dom}")
+
+
+def pick_cells(rows):
+    """A few telling cells: uncertain ones (0 < k < n), an all-success and an all-failure one."""
+    mixed = [r for r in rows if 0 < int(r["k"]) < int(r["n"])]
+    full = [r for r in rows if int(r["n"]) > 0 and r["k"] == r["n"]]
+    none = [r for r in rows if int(r["n"]) > 0 and int(r["k"]) == 0]
+    chosen = mixed[:2] + full[:1] + none[:1]
+    check(len(chosen) >= 3, "the sweep has too few kinds of cells to check")
+    return chosen
+
+
+class Coordinated:
+    def __init__(self, c):
+        self.c = c
+        self.port = 20000 + c.domain
+        c.start_coordinator(args=["--api-port", str(self.port)])
+        wait_api(self.port)
+        token = open(c.db + ".api-token").read().strip()
+        self.auth = {"Authorization": f"Bearer {token}", "Content-Type": "application/yaml"}
+        self.url = f"http://127.0.0.1:{self.port}/"
+
+    def submit(self, text):
+        r = request(self.port, "POST", "/api/v1/sweeps", text, self.auth)
+        check(r.status == 201, f"submit: {r.status} {r.body}")
+        return r.json()["sweep_id"]
+
+
+def case_live(c, browser):
+    co = Coordinated(c)
+    c.start_worker("w1", threads=1)
+    c.wait_workers(1)
+    sid = co.submit(sweep_text(c.src, "live-fill", 600))
+    browser.open(co.url + f"#sweep={sid}")
+    check(browser.js("return window.perch.views.length") == 1, "one view")
+    first = browser.js("return window.perch.views[0].cells.size")
+    state = browser.js("return document.querySelector('.status').dataset.state")
+    check(state == "running", f"the sweep is {state} already; make it larger")
+    # A cell that has not run yet: hatched now, coloured later.
+    later = browser.js("""const v = window.perch.views[0];
+        for (let i = 755; i >= 0; --i) if (v.colourOf(i) === 'not_run') return i; return -1;""")
+    check(later >= 0, "every cell ran before the page looked")
+    before = browser.pixel(0, later)
+    browser.wait("more cells", f"return window.perch.views[0].cells.size > {first} + 50", timeout=120)
+    browser.screenshot("filling")
+    mid = browser.js("return window.perch.views[0].cells.size")
+    browser.wait("the end", "return window.perch.views[0].ended", timeout=300)
+    time.sleep(0.3)  # the last frame
+    browser.screenshot("complete")
+    total = browser.js("return window.perch.views[0].cells.size")
+    check(total == 756, f"{total} cells on the page at the end")
+    colour = browser.js(f"return window.perch.views[0].colourOf({later})")
+    after = browser.pixel(0, later)
+    check(colour != "not_run" and after != before,
+          f"cell {later}: {colour}, pixel {before} -> {after}")
+    expected = browser.js(f"""const c = window.perch.views[0].cells.get({later});
+        return [dominant(c), strength(c.p_hat)]""")
+    rgb = browser.js(f"return COLOURS['{expected[0]}']")
+    want = [round(255 * (1 - expected[1] * (1 - x))) for x in rgb]
+    check(all(abs(a - b) <= 3 for a, b in zip(after, want)),
+          f"cell {later} drawn {after}, expected {want} ({expected[0]})")
+    state = browser.js("return document.querySelector('.status').dataset.state")
+    check(state == "complete", f"status shows {state}")
+    print(f"ok   cells filled live: {first} at load, {mid} mid-sweep, {total} at the end; cell "
+          f"{later} went from hatched {before} to {expected[0]} {after}")
+    workers = browser.driver.find_element(By.ID, "workers").text
+    check("w1@" in workers, f"worker panel: {workers!r}")
+    errors = browser.console_errors()
+    check(not errors, f"console errors: {errors}")
+    print("ok   no console errors; worker panel lists w1")
+
+
+def case_hover(c, browser):
+    co = Coordinated(c)
+    c.start_worker("w1")
+    c.start_worker("w2")
+    c.wait_workers(2)
+    sid = co.submit(sweep_text(c.src, "hover", 40))
+    check(c.watch(sid).returncode == 0, "sweep did not complete")
+    out = c.envelope(sid, os.path.join(c.tmp, "env"))
+    rows = read_csv(os.path.join(out, "envelope.csv"))
+    browser.open(co.url + f"#sweep={sid}")
+    browser.wait("every cell", "return window.perch.views[0].ended && window.perch.views[0].cells.size === 756")
+    for row in pick_cells(rows):
+        text = browser.hover(0, int(row["cell"]))
+        check_tooltip(text, row)
+        print(f"ok   cell {row['cell']} (v_n {float(row['normal_velocity_m_s']):.2f}, v_t "
+              f"{float(row['tangential_velocity_m_s']):.2f}): tooltip k/n {row['k']}/{row['n']} "
+              "as envelope.csv")
+    browser.screenshot("tooltip")
+    errors = browser.console_errors()
+    check(not errors, f"console errors: {errors}")
+
+
+def gained_lost(base_rows, new_rows):
+    key = lambda r: (r["configuration"], r["surface_angle_deg"], r["pitch_deg"],
+                     r["normal_velocity_m_s"], r["tangential_velocity_m_s"])
+    base = {key(r): float(r["p_hat"]) >= 0.5 for r in base_rows if int(r["n"]) > 0}
+    gained = lost = 0
+    for r in new_rows:
+        if int(r["n"]) == 0 or key(r) not in base:
+            continue
+        s = float(r["p_hat"]) >= 0.5
+        gained += s and not base[key(r)]
+        lost += (not s) and base[key(r)]
+    return gained, lost
+
+
+def case_compare(c, browser):
+    co = Coordinated(c)
+    c.start_worker("w1")
+    c.start_worker("w2")
+    c.wait_workers(2)
+    a = co.submit(sweep_text(c.src, "base-foam", 30))
+    b = co.submit(sweep_text(c.src, "double-foam", 30, [("median: 2.1", "median: 4.2")]))
+    for sid in (a, b):
+        check(c.watch(sid).returncode == 0, f"{sid} did not complete")
+    rows_a = read_csv(os.path.join(c.envelope(a, os.path.join(c.tmp, "a")), "envelope.csv"))
+    rows_b = read_csv(os.path.join(c.envelope(b, os.path.join(c.tmp, "b")), "envelope.csv"))
+    gained, lost = gained_lost(rows_a, rows_b)
+    check(gained + lost > 0, "the two designs do not differ; the test would prove nothing")
+    browser.open(co.url + f"#sweep={a}&compare={b}")
+    browser.wait("both sweeps complete", "return window.perch.views.length === 2 && "
+                 "window.perch.views.every(v => v.ended && v.cells.size === 756)")
+    time.sleep(0.3)
+    summary = browser.js("return window.perch.views[1].summaryEl.textContent")
+    want = f"vertical: {gained} cells gained, {lost} lost against {a}"
+    check(summary == want, f"compare summary {summary!r}, expected {want!r}")
+    browser.screenshot("side-by-side")
+    names = browser.js("return [...document.querySelectorAll('.sweep h2')].map(h => h.textContent)")
+    check(len(names) == 2 and "base-foam" in names[0] and "double-foam" in names[1], f"{names}")
+    row = pick_cells(rows_b)[0]
+    check_tooltip(browser.hover(1, int(row["cell"])), row)
+    errors = browser.console_errors()
+    check(not errors, f"console errors: {errors}")
+    print(f"ok   compare {a} -> {b}: {gained} gained, {lost} lost, as computed from the two "
+          "envelope.csv files; the right-hand tooltip matches its envelope.csv")
+
+
+def case_serve(c, browser):
+    d1, d2 = os.path.join(c.tmp, "wall"), os.path.join(c.tmp, "foam")
+    c.run_embedded(c.write_sweep("wall.yaml", sweep_text(c.src, "serve-wall", 10)), d1)
+    c.run_embedded(c.write_sweep("foam.yaml", sweep_text(c.src, "serve-foam", 10,
+                                                         [("median: 2.1", "median: 4.2")])), d2)
+    serve = c.start("serve", [f"{c.bin}/perch", "serve", d1, d2, "--port", "0"])
+    line = c.wait_until("perch serve's address", lambda: re.search(
+        r"http://127\.0\.0\.1:(\d+)/", open(serve.log_path).read()), timeout=20)
+    port = int(line.group(1))
+    info = request(port, "GET", "/api/v1").json()
+    check(info["read_only"] and info["source"] == "directories", f"{info}")
+    listed = [s["sweep_id"] for s in request(port, "GET", "/api/v1/sweeps").json()["sweeps"]]
+    check(listed == ["wall", "foam"], f"sweeps {listed}")
+    r = request(port, "POST", "/api/v1/sweeps", "name: x\n", {"Content-Type": "application/yaml"})
+    check(r.status == 405 and "read-only" in r.json()["error"], f"submit on serve: {r.status}")
+    r = request(port, "POST", "/api/v1/sweeps/wall/cancel", "")
+    check(r.status == 405, f"cancel on serve: {r.status}")
+    for name in ("envelope.csv", "envelope.png", "envelope.json"):
+        body = request(port, "GET", f"/api/v1/sweeps/wall/{name}").body
+        check(body == open(os.path.join(d1, name), "rb").read(), f"{name} is not the file's bytes")
+    print("ok   perch serve: read-only API (405 on submit and cancel), files served as written")
+    rows = read_csv(os.path.join(d1, "envelope.csv"))
+    browser.open(f"http://127.0.0.1:{port}/#sweep=wall")
+    browser.wait("every cell", "return window.perch.views[0].ended && window.perch.views[0].cells.size === 756")
+    source = browser.driver.find_element(By.ID, "source").text
+    check("read-only" in source, f"source {source!r}")
+    for row in pick_cells(rows)[:3]:
+        check_tooltip(browser.hover(0, int(row["cell"])), row)
+    browser.screenshot("wall")
+    # The picker switches to the other directory.
+    browser.js("const p = document.getElementById('pick'); p.value = 'foam'; p.dispatchEvent(new Event('change'))")
+    browser.wait("the foam sweep", "return window.perch.ready && window.perch.views[0].id === 'foam' && "
+                 "window.perch.views[0].ended")
+    rows2 = read_csv(os.path.join(d2, "envelope.csv"))
+    row = pick_cells(rows2)[0]
+    check_tooltip(browser.hover(0, int(row["cell"])), row)
+    browser.screenshot("foam")
+    errors = browser.console_errors()
+    check(not errors, f"console errors: {errors}")
+    print("ok   perch serve page: both directories, tooltips match their envelope.csv, no "
+          "console errors")
+
+
+CASES = {"live": (case_live, 82), "hover": (case_hover, 83), "compare": (case_compare, 84),
+         "serve": (case_serve, 85)}
+
+
+def run(case):
+    fn, domain = CASES[case]
+    c = Cluster(f"web-{case}", domain)
+    out_dir = os.environ.get("PERCH_TEST_OUTPUT") or os.path.join(c.tmp, "screenshots")
+    os.makedirs(out_dir, exist_ok=True)
+    browser = None
+    ok = False
+    try:
+        browser = Browser(c.tmp, out_dir, case)
+        fn(c, browser)
+        ok = True
+    except Exception as e:  # noqa: BLE001 - every failure with the logs and a screenshot
+        print(f"FAIL web-{case}: {e}", file=sys.stderr)
+        import traceback
+        traceback.print_exc()
+        if browser:
+            try:
+                browser.screenshot("failure")
+                for entry in browser.driver.get_log("browser"):
+                    print("console:", entry, file=sys.stderr)
+            except Exception:  # noqa: BLE001
+                pass
+        c.dump_logs()
+    finally:
+        if browser:
+            browser.quit()
+        c.stop_all()
+        if ok:
+            subprocess.run(["rm", "-rf", c.tmp])
+    print(f"{'PASS' if ok else 'FAIL'} web-{case}")
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    run(sys.argv[1])
