@@ -275,7 +275,12 @@ struct RestApi::Impl {
             sink.done();
             return true;
           }
-          // Cells first (each batch with the position to resume from), then progress.
+          // The status is read before the cells: the coordinator answers it between steps,
+          // after their commit, so when it says the sweep is over, every result is already
+          // in the database and the cells read below include the last ones.
+          auto st = source->GetStatus(id);
+          if (!st.ok()) return false;
+          // Cells (each batch with the position to resume from), then progress.
           for (;;) {
             auto ch = source->Changes(id, stream->cursor);
             if (!ch.ok()) {
@@ -292,8 +297,6 @@ struct RestApi::Impl {
             }
             if (!ch->more) break;
           }
-          auto st = source->GetStatus(id);
-          if (!st.ok()) return false;
           const std::string progress = StatusJson(*st).dump();
           if (progress != stream->last_progress) {
             stream->last_progress = progress;

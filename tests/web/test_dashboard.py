@@ -118,8 +118,13 @@ def check_tooltip(text, row):
     check(m, f"no k/n in the tooltip: {text!r}")
     check((int(m.group(1)), int(m.group(2))) == (int(row["k"]), int(row["n"])),
           f"tooltip {m.group(0)} but envelope.csv says {row['k']}/{row['n']} (cell {row['cell']})")
+    # The tooltip rounds the interval to 3 decimals, envelope.csv writes 6: equal to within
+    # the tooltip's rounding (plus the CSV's).
+    w = re.search(r"95% Wilson \[([\d.]+), ([\d.]+)\]", text)
+    check(w, f"no interval in the tooltip: {text!r}")
     lo, hi = float(row["wilson_lo"]), float(row["wilson_hi"])
-    check(f"95% Wilson [{lo:.3f}, {hi:.3f}]" in text, f"interval: {text!r} vs {lo:.3f}, {hi:.3f}")
+    check(abs(float(w.group(1)) - lo) <= 0.0005 + 1e-6 and abs(float(w.group(2)) - hi) <= 0.0005 + 1e-6,
+          f"interval: {w.group(0)} vs envelope.csv {lo}, {hi}")
     dom = row["dominant_failure"] or "none"
     check(f"dominant failure: {dom}" in text, f"dominant failure: {text!r} vs {dom}")
 
