@@ -97,6 +97,8 @@ class Browser:
 
     def hover(self, view, cell):
         """Moves the mouse over a cell; returns the tooltip's text."""
+        self.js("const v = window.perch.views[arguments[0]], c = v.cellCenter(arguments[1]);"
+                "v.panels[c.panel].canvas.scrollIntoView({block: 'center'})", view, cell)
         c = self.js("return window.perch.views[arguments[0]].cellCenter(arguments[1])", view, cell)
         canvas = self.driver.find_elements(
             By.CSS_SELECTOR, f".sweep:nth-of-type({view + 1}) canvas")[c["panel"]]
