@@ -86,6 +86,7 @@ foreach(case live hover compare serve)
     ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR};PERCH_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output/web"
     TIMEOUT 600 RUN_SERIAL TRUE)
 endforeach()
+perch_test(api_token_test SOURCES service/api/api_token_test.cc LIBS perch_api)
 perch_test(coordinator_test SOURCES service/coordinator_test.cc
            LIBS perch_coordinator perch_service_client perch_cli_lib)
 

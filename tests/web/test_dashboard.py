@@ -142,11 +142,16 @@ def pick_cells(rows):
 
 
 class Coordinated:
-    def __init__(self, c):
+    """A coordinator with its API and `workers` single-thread workers w1, w2, ..."""
+
+    def __init__(self, c, workers):
         self.c = c
         self.port = 20000 + c.domain
         c.start_coordinator(args=["--api-port", str(self.port)])
         wait_api(self.port)
+        for i in range(workers):
+            c.start_worker(f"w{i + 1}")
+        c.wait_workers(workers)
         token = open(c.db + ".api-token").read().strip()
         self.auth = {"Authorization": f"Bearer {token}", "Content-Type": "application/yaml"}
         self.url = f"http://127.0.0.1:{self.port}/"
@@ -158,9 +163,7 @@ class Coordinated:
 
 
 def case_live(c, browser):
-    co = Coordinated(c)
-    c.start_worker("w1", threads=1)
-    c.wait_workers(1)
+    co = Coordinated(c, 1)
     sid = co.submit(sweep_text(c.src, "live-fill", 600))
     browser.open(co.url + f"#sweep={sid}")
     check(browser.js("return window.perch.views.length") == 1, "one view")
@@ -202,11 +205,9 @@ def case_live(c, browser):
 
 
 def case_hover(c, browser):
-    co = Coordinated(c)
-    c.start_worker("w1")
-    c.start_worker("w2")
-    c.wait_workers(2)
-    sid = co.submit(sweep_text(c.src, "hover", 40))
+    co = Coordinated(c, 2)
+    # A name with markup: shown as text, never run as HTML.
+    sid = co.submit(sweep_text(c.src, "'hover <img src=x onerror=\"window.pwned=1\">'", 40))
     check(c.watch(sid).returncode == 0, "sweep did not complete")
     out = c.envelope(sid, os.path.join(c.tmp, "env"))
     rows = read_csv(os.path.join(out, "envelope.csv"))
@@ -215,6 +216,9 @@ def case_hover(c, browser):
     for row in pick_cells(rows):
         text = browser.hover(0, int(row["cell"]))
         check_tooltip(text, row)
+        check(text.startswith('hover <img src=x onerror="window.pwned=1"> cell ' + row["cell"]),
+              f"tooltip title: {text!r}")
+        check(not browser.js("return window.pwned"), "the sweep's name ran as HTML")
         print(f"ok   cell {row['cell']} (v_n {float(row['normal_velocity_m_s']):.2f}, v_t "
               f"{float(row['tangential_velocity_m_s']):.2f}): tooltip k/n {row['k']}/{row['n']} "
               "as envelope.csv")
@@ -238,10 +242,7 @@ def gained_lost(base_rows, new_rows):
 
 
 def case_compare(c, browser):
-    co = Coordinated(c)
-    c.start_worker("w1")
-    c.start_worker("w2")
-    c.wait_workers(2)
+    co = Coordinated(c, 2)
     a = co.submit(sweep_text(c.src, "base-foam", 30))
     b = co.submit(sweep_text(c.src, "double-foam", 30, [("median: 2.1", "median: 4.2")]))
     for sid in (a, b):
