@@ -321,6 +321,9 @@ def run(case):
     c = Cluster(f"web-{case}", domain)
     out_dir = os.environ.get("PERCH_TEST_OUTPUT") or os.path.join(c.tmp, "screenshots")
     os.makedirs(out_dir, exist_ok=True)
+    for old in os.listdir(out_dir):  # this case's screenshots of an earlier run
+        if old.startswith(case + "-") and old.endswith(".png"):
+            os.remove(os.path.join(out_dir, old))
     browser = None
     ok = False
     try:
