@@ -56,10 +56,7 @@ StatusOr<std::unique_ptr<DirectorySource>> DirectorySource::Open(
       id = base + "-" + std::to_string(k);
     }
     auto v = Load(id, dir);
-    if (!v.ok()) {
-      return Status::InvalidArgument(v.status().message() +
-                                     " (perch serve takes directories written by perch run --out)");
-    }
+    if (!v.ok()) return Status::InvalidArgument(v.status().message());
     s->dirs_.emplace_back(id, dir);
   }
   return s;
