@@ -18,6 +18,18 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
   add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wno-restrict>)
 endif()
 
+# The Python package (client/python, `import perch`) links Perch's static libraries into a
+# shared extension module, so they are compiled position-independent (SUNDIALS already is).
+# -fno-semantic-interposition keeps GCC inlining and calling functions within a library as
+# it does without -fPIC (nothing is interposed: the libraries are static).
+option(PERCH_PYTHON "Build the Python package (pybind11 extension perch._perch)" ON)
+if(PERCH_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fno-semantic-interposition>)
+  endif()
+endif()
+
 # ---------------------------------------------------------------------------------------
 # SUNDIALS: by default the -O2 build that deploy/setup.sh makes from Debian's own source
 # package (Debian's binary package is compiled without optimisation, ~2.7x slower);
@@ -54,6 +66,15 @@ find_package(CycloneDDS 0.10 CONFIG REQUIRED)
 find_package(SQLite3 REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo cairo-png cairo-svg)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+if(PERCH_PYTHON)
+  # Debian's interpreter, which has python3-numpy/pandas/matplotlib (a pyenv shim earlier on
+  # PATH would not): override with -DPython_EXECUTABLE=...
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.10 CONFIG REQUIRED)
+endif()
 # Random123 is header-only without a CMake config.
 find_path(R123_INCLUDE_DIR Random123/philox.h REQUIRED)
 include(GoogleTest)

@@ -65,3 +65,8 @@ target_link_libraries(perch_cli_lib PUBLIC perch_calibration)
 
 add_executable(perch cli/main.cc)
 target_link_libraries(perch PRIVATE perch_cli_lib)
+
+# The Python package `perch` (PYTHONPATH=build/python).
+if(PERCH_PYTHON)
+  add_subdirectory(python)
+endif()

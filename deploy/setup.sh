@@ -26,6 +26,8 @@ PACKAGES=(
   iproute2 procps openssl python3
   python3-yaml yamllint docker-compose systemd
   python3-pandas zsh bash-completion man-db
+  # the Python package (import perch, client/python): pybind11 and what its results use
+  pybind11-dev python3-pybind11 python3-dev python3-numpy python3-matplotlib python3-pytest
 )
 
 log() { printf '[setup] %s\n' "$*"; }

@@ -65,6 +65,19 @@ add_test(NAME run_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})
 
+# --- the Python package (client/python), with Debian's pytest --------------------------
+if(PERCH_PYTHON)
+  foreach(t simulate run concurrency calibration client example)
+    add_test(NAME python_${t}_test
+             COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                     ${CMAKE_CURRENT_SOURCE_DIR}/client/python/test_${t}.py)
+    set_tests_properties(python_${t}_test PROPERTIES
+      ENVIRONMENT "PYTHONPATH=${PERCH_PYTHON_DIR};PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
+      TIMEOUT 1200)
+  endforeach()
+  set_tests_properties(python_calibration_test PROPERTIES RUN_SERIAL TRUE)
+endif()
+
 # --- the distributed service, with real processes (tests/service/*.py) -------------------
 add_executable(perch-dds-inject service/dds_inject.cc)
 target_link_libraries(perch-dds-inject PRIVATE perch_transport perch_store CLI11::CLI11)

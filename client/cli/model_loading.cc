@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "worker/model/effects.h"
 #include "worker/model/paper_parameters.h"
 
 namespace perch::cli {
@@ -28,6 +29,9 @@ StatusOr<perch::v1::Model> LoadModel(const ModelSource& source) {
   if (!source.gripper.empty()) {
     PERCH_RETURN_IF_ERROR(model::ApplyGripperPreset(source.gripper, model.mutable_gripper())
                               .WithContext("--gripper"));
+  }
+  for (const std::string& effect : source.effects) {
+    PERCH_RETURN_IF_ERROR(model::EnableEffect(effect, &model).WithContext("effects"));
   }
   for (const std::string& set : source.sets) {
     PERCH_RETURN_IF_ERROR(config::ApplyOverride(set, &model, options));

@@ -15,6 +15,8 @@ struct ModelSource {
   std::string model_file;         // optional YAML overlay of perch.v1.Model
   std::string gripper;            // optional preset name (overrides the file's gripper)
   std::vector<std::string> sets;  // "key.path=value" overrides, applied last
+  // Effects switched on by name (model::EnableEffect), after the gripper, before `sets`.
+  std::vector<std::string> effects = {};
 };
 
 /// Options that resolve `preset:` keys in perch.v1.Model YAML (gripper presets).

@@ -19,10 +19,9 @@
 #include "service/store/store.h"
 
 namespace perch::cli {
-namespace {
 
-StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f,
-                                                          const char* command) {
+StatusOr<std::unique_ptr<service::ServiceClient>> ConnectToCoordinator(const ServiceFlags& f,
+                                                                       const char* command) {
   auto config = service::LoadDdsConfig(f.dds_config);
   if (!config.ok()) return config.status();
   service::ClientOptions o;
@@ -38,6 +37,13 @@ StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f,
                  command, domain, waited_ms / 1000, timeout_s);
   };
   return service::ServiceClient::Connect(o);
+}
+
+namespace {
+
+StatusOr<std::unique_ptr<service::ServiceClient>> Connect(const ServiceFlags& f,
+                                                          const char* command) {
+  return ConnectToCoordinator(f, command);
 }
 
 int Fail(const char* command, const Status& st, int code) {
@@ -281,8 +287,6 @@ void AddWorkersCommand(CLI::App& app, int* exit_code) {
   });
 }
 
-namespace {
-
 // Every cell of a sweep, page by page (partial while it runs).
 Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
                   perch::v1::SweepSpec* spec, std::vector<runner::CellAggregate>* cells) {
@@ -308,7 +312,7 @@ Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
   return Status::Ok();
 }
 
-}  // namespace
+std::string SubmitterName() { return UserName(); }
 
 StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& flags,
                                                           const perch::v1::SweepSpec& resolved) {

@@ -3,11 +3,14 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "client/envelope/envelope.h"
 #include "common/util/status.h"
 #include "perch/v1/sweep.pb.h"
+#include "service/client/service_client.h"
 #include "worker/runner/aggregate.h"
 
 namespace perch::cli {
@@ -19,6 +22,18 @@ struct ServiceFlags {
   int timeout_s = 15;
 };
 void AddServiceFlags(CLI::App* cmd, ServiceFlags* flags);
+
+/// Connects to the coordinator as the service commands do (DDS config, domain, timeouts; a
+/// coordinator that stops answering is reported on stderr as "perch COMMAND: ...").
+StatusOr<std::unique_ptr<service::ServiceClient>> ConnectToCoordinator(const ServiceFlags& flags,
+                                                                       const char* command);
+
+/// Every cell of a sweep, page by page (partial while it runs), and its resolved spec.
+Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
+                  perch::v1::SweepSpec* spec, std::vector<runner::CellAggregate>* cells);
+
+/// "user@host", the submitter the service records.
+std::string SubmitterName();
 
 void AddSubmitCommand(CLI::App& app, int* exit_code);
 void AddStatusCommand(CLI::App& app, int* exit_code);

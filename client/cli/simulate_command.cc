@@ -60,13 +60,9 @@ nlohmann::json ResultToJson(const sim::Result& r) {
   return j;
 }
 
-int RunSimulate(const SimulateOptions& o) {
-  auto fail = [](const Status& st) {
-    std::fprintf(stderr, "perch simulate: %s\n", st.message().c_str());
-    return 2;
-  };
+StatusOr<PreparedSimulation> PrepareSimulation(const SimulateOptions& o) {
   StatusOr<double> surface = ParseSurface(o.surface);
-  if (!surface.ok()) return fail(surface.status());
+  if (!surface.ok()) return surface.status();
   // The scenario goes through the schema's checks too (finite, v_n > 0, ranges).
   perch::v1::Scenario spec;
   spec.set_surface_angle(*surface);
@@ -75,46 +71,62 @@ int RunSimulate(const SimulateOptions& o) {
   spec.set_pitch(o.pitch);
   spec.set_pitch_rate(o.pitch_rate);
   if (!(o.vn > 0)) {
-    return fail(Status::InvalidArgument(
+    return Status::InvalidArgument(
         "--vn " + std::to_string(o.vn) +
-        ": the normal velocity must point towards the surface (v_n > 0 m/s)"));
+        ": the normal velocity must point towards the surface (v_n > 0 m/s)");
   }
-  if (Status st = config::ValidateRanges(spec); !st.ok()) return fail(st.WithContext("scenario"));
+  if (Status st = config::ValidateRanges(spec); !st.ok()) return st.WithContext("scenario");
   StatusOr<perch::v1::Model> model = LoadModel(o.model);
-  if (!model.ok()) return fail(model.status());
-
-  std::unique_ptr<model::CompiledModel> compiled;
+  if (!model.ok()) return model.status();
+  PreparedSimulation p;
   try {
-    compiled = std::make_unique<model::CompiledModel>(model::Compile(*model));
+    p.model = std::make_unique<model::CompiledModel>(model::Compile(*model));
   } catch (const std::invalid_argument& e) {
-    return fail(Status::InvalidArgument(e.what()));
+    return Status::InvalidArgument(e.what());
   }
-  const sim::Scenario sc{*surface, o.vn, o.vt, o.pitch, o.pitch_rate};
+  p.scenario = sim::Scenario{*surface, o.vn, o.vt, o.pitch, o.pitch_rate};
+  p.gripper = model->gripper().preset();
+  return p;
+}
+
+nlohmann::json SimulateJson(const sim::Result& result, const PreparedSimulation& p) {
+  const sim::Scenario& sc = p.scenario;
+  nlohmann::json j = ResultToJson(result);
+  j["scenario"] = {{"surface_angle_deg", sc.surface_angle_deg},
+                   {"normal_velocity_m_s", sc.normal_velocity},
+                   {"tangential_velocity_m_s", sc.tangential_velocity},
+                   {"pitch_deg", sc.pitch_deg},
+                   {"pitch_rate_deg_s", sc.pitch_rate_deg}};
+  j["gripper"] = p.gripper;
+  j["perch_version"] = kPerchVersion;
+  j["git_commit"] = kGitCommit;
+  j["sundials"] = kSundialsBuild;
+  return j;
+}
+
+int RunSimulate(const SimulateOptions& o) {
+  auto fail = [](const Status& st) {
+    std::fprintf(stderr, "perch simulate: %s\n", st.message().c_str());
+    return 2;
+  };
+  StatusOr<PreparedSimulation> prepared = PrepareSimulation(o);
+  if (!prepared.ok()) return fail(prepared.status());
+  const sim::Scenario& sc = prepared->scenario;
   sim::Simulator simulator;
   sim::Result result;
   if (!o.trace_file.empty()) {
     TraceCsvWriter writer(o.trace_file);
     if (!writer.status().ok()) return fail(writer.status());
-    result = simulator.RunWithTrace(*compiled, sc, &writer, 1e-3);
+    result = simulator.RunWithTrace(*prepared->model, sc, &writer, 1e-3);
     if (Status st = writer.Close(); !st.ok()) {
       std::fprintf(stderr, "perch simulate: %s\n", st.message().c_str());
       return 1;
     }
   } else {
-    result = simulator.Run(*compiled, sc);
+    result = simulator.Run(*prepared->model, sc);
   }
   if (o.json) {
-    nlohmann::json j = ResultToJson(result);
-    j["scenario"] = {{"surface_angle_deg", sc.surface_angle_deg},
-                     {"normal_velocity_m_s", sc.normal_velocity},
-                     {"tangential_velocity_m_s", sc.tangential_velocity},
-                     {"pitch_deg", sc.pitch_deg},
-                     {"pitch_rate_deg_s", sc.pitch_rate_deg}};
-    j["gripper"] = model->gripper().preset();
-    j["perch_version"] = kPerchVersion;
-    j["git_commit"] = kGitCommit;
-    j["sundials"] = kSundialsBuild;
-    std::cout << j.dump(2) << "\n";
+    std::cout << SimulateJson(result, *prepared).dump(2) << "\n";
   } else {
     PrintText(result, sc);
   }

@@ -1,22 +1,28 @@
 #include "client/cli/trace_csv.h"
 
 #include <cerrno>
+#include <algorithm>
 #include <cstring>
+#include <iterator>
 
 namespace perch::cli {
-namespace {
+
 const char* PhaseName(model::Phase p) {
-  switch (p) {
-    case model::Phase::kApproach:
-      return "approach";
-    case model::Phase::kEngaging:
-      return "engaging";
-    case model::Phase::kLatched:
-      return "latched";
-  }
-  return "?";
+  const auto i = static_cast<size_t>(p);
+  return i < std::size(kTracePhaseNames) ? kTracePhaseNames[i] : "?";
 }
-}  // namespace
+
+void TraceValues(const sim::TraceSample& s, double v[kNumTraceColumns]) {
+  const auto& f = s.forces;
+  const double values[kNumTraceColumns] = {
+      s.t,           s.state.x,         s.state.y,        s.state.theta,
+      s.state.vx,    s.state.vy,        s.state.omega,    static_cast<double>(s.phase),
+      f.collapse.y(), f.foam[0].x(),    f.foam[0].y(),    f.foam[1].x(),
+      f.foam[1].y(), f.wall.x(),        f.wall.y(),       f.rebound.x(),
+      f.rebound.y(), f.gravity.x(),     f.gravity.y(),    f.pad_load.shear,
+      f.pad_load.normal, s.load_fraction, s.sensor_normal, s.sensor_shear};
+  std::copy(std::begin(values), std::end(values), v);
+}
 
 TraceCsvWriter::TraceCsvWriter(const std::string& path) : path_(path) {
   file_ = std::fopen(path.c_str(), "w");
@@ -26,11 +32,11 @@ TraceCsvWriter::TraceCsvWriter(const std::string& path) : path_(path) {
   }
   std::fprintf(file_,
                "# perch trace: SI units (s, m, rad, m/s, rad/s, N); surface frame: n = outward "
-               "normal, t = along the surface, up-slope\n"
-               "t,x,y,theta,vx,vy,omega,phase,"
-               "collapse_n,foam1_t,foam1_n,foam2_t,foam2_n,wall_t,wall_n,rebound_t,rebound_n,"
-               "gravity_t,gravity_n,pad_shear,pad_normal,load_fraction,sensor_normal,"
-               "sensor_shear\n");
+               "normal, t = along the surface, up-slope\n");
+  for (int i = 0; i < kNumTraceColumns; ++i) {
+    std::fprintf(file_, "%s%s", i ? "," : "", kTraceColumns[i]);
+  }
+  std::fprintf(file_, "\n");
 }
 
 TraceCsvWriter::~TraceCsvWriter() {

@@ -10,6 +10,23 @@
 
 namespace perch::cli {
 
+/// The columns of a trace, in order (TRACE_FORMAT.md): the CSV's header and the Python
+/// package's arrays both come from this table. `phase` is a name in the CSV and
+/// kTracePhaseNames' index in TraceValues().
+inline constexpr const char* kTraceColumns[] = {
+    "t",          "x",         "y",         "theta",         "vx",
+    "vy",         "omega",     "phase",     "collapse_n",    "foam1_t",
+    "foam1_n",    "foam2_t",   "foam2_n",   "wall_t",        "wall_n",
+    "rebound_t",  "rebound_n", "gravity_t", "gravity_n",     "pad_shear",
+    "pad_normal", "load_fraction", "sensor_normal", "sensor_shear"};
+inline constexpr int kNumTraceColumns = sizeof(kTraceColumns) / sizeof(kTraceColumns[0]);
+/// Names of model::Phase values, indexed by the enum's value.
+inline constexpr const char* kTracePhaseNames[] = {"approach", "engaging", "latched"};
+const char* PhaseName(model::Phase phase);
+
+/// The sample's values in kTraceColumns order (phase as its index in kTracePhaseNames).
+void TraceValues(const sim::TraceSample& sample, double values[kNumTraceColumns]);
+
 class TraceCsvWriter final : public sim::TraceSink {
  public:
   /// Opens `path` for writing; check status() before use.

@@ -116,8 +116,7 @@ constexpr Column kTailColumns[] = {
 
 }  // namespace
 
-Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path) {
-  (void)prov;  // provenance is in the sidecar (WriteEnvelopeCsvMetadata) and envelope.json
+std::string EnvelopeCsvText(const Envelope& env) {
   std::ostringstream out;
   bool first = true;
   for (const Column& c : kLeadColumns) out << (first ? "" : ",") << c.name, first = false;
@@ -138,7 +137,12 @@ Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::
         << (c.uncertain() ? 1 : 0) << "," << Fmt("%.6f", c.mean_peak_rebound_force) << ","
         << Fmt("%.6f", c.mean_limit_margin) << "," << Fmt("%.7f", c.mean_latch_time) << "\n";
   }
-  return WriteFile(path, out.str());
+  return out.str();
+}
+
+Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path) {
+  (void)prov;  // provenance is in the sidecar (WriteEnvelopeCsvMetadata) and envelope.json
+  return WriteFile(path, EnvelopeCsvText(env));
 }
 
 Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_name,

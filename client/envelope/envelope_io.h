@@ -34,7 +34,9 @@ std::string ModelHash(const perch::v1::SweepSpec& resolved);
 /// The version of envelope.csv's columns, in its sidecar's "dc:conformsTo".
 inline constexpr const char* kEnvelopeCsvFormat = "perch.envelope.csv.v2";
 
-/// envelope.csv: a header and one row per cell; empty fields for missing values.
+/// envelope.csv's content: a header and one row per cell; empty fields for missing values.
+std::string EnvelopeCsvText(const Envelope& env);
+/// Writes EnvelopeCsvText(env) to `path` (atomically).
 Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path);
 /// The W3C CSVW metadata of the CSV called `csv_name` (beside it): format version, every
 /// column's datatype, unit and meaning, and the provenance.

@@ -193,25 +193,32 @@ namespace {
 // file gives overrides the base's; an axis (normal_velocity, tangential_velocity, pitch,
 // surface_angle) given here replaces the base's axis whole, so a range can become a list.
 Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* spec,
-                     std::vector<Layer>* layers, std::string* dir) {
-  if (depth > 8) return Status::InvalidArgument(path + ": 'extends' nests more than 8 deep");
-  std::ifstream in(path);
-  if (!in) return Status::NotFound(path + ": cannot open the sweep file (check the path)");
-  YAML::Node node;
+                     std::vector<Layer>* layers, std::string* dir);
+
+// Parses YAML text; syntax errors name `source` with line and column.
+StatusOr<YAML::Node> ParseYaml(std::istream& in, const std::string& source) {
   try {
-    node = YAML::Load(in);
+    return YAML::Load(in);
   } catch (const YAML::Exception& e) {
     std::ostringstream out;
-    out << path << ":" << e.mark.line + 1 << ":" << e.mark.column + 1
+    out << source << ":" << e.mark.line + 1 << ":" << e.mark.column + 1
         << ": not valid YAML: " << e.msg;
     return Status::InvalidArgument(out.str());
   }
+}
+
+// Reads the sweep `node` read from `path` (a file, or a name for text) into `spec`, first
+// reading the sweep it `extends`, relative to `dir_of_path`; see ReadSweepFile.
+Status ReadSweepNode(const YAML::Node& node, const std::string& path,
+                     const std::string& dir_of_path, int depth, perch::v1::SweepSpec* spec,
+                     std::vector<Layer>* layers, std::string* dir) {
   if (node.IsMap() && node["extends"]) {
     const YAML::Node ext = node["extends"];
     if (!ext.IsScalar()) {
       return Status::InvalidArgument(Where(path, ext) + ": extends must be a file name");
     }
-    const std::string base = RelativeToFile(path, ext.Scalar());
+    const std::string& name = ext.Scalar();
+    const std::string base = !name.empty() && name[0] == '/' ? name : dir_of_path + "/" + name;
     std::string base_dir;
     PERCH_RETURN_IF_ERROR(ReadSweepFile(base, depth + 1, spec, layers, &base_dir)
                               .WithContext(Where(path, ext) + ": extends"));
@@ -227,11 +234,38 @@ Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* s
   PERCH_RETURN_IF_ERROR(config::MergeYaml(node, spec, path));
   spec->clear_extends();
   layers->push_back({path, node});
-  *dir = DirectoryOf(path);
+  *dir = dir_of_path;
   return Status::Ok();
 }
 
+// Reads `path` into `spec`, first reading the sweep it `extends` (depth-limited). `layers`
+// receives the files' YAML, base first; model files resolve relative to `dir`. A key this
+// file gives overrides the base's; an axis (normal_velocity, tangential_velocity, pitch,
+// surface_angle) given here replaces the base's axis whole, so a range can become a list.
+Status ReadSweepFile(const std::string& path, int depth, perch::v1::SweepSpec* spec,
+                     std::vector<Layer>* layers, std::string* dir) {
+  if (depth > 8) return Status::InvalidArgument(path + ": 'extends' nests more than 8 deep");
+  std::ifstream in(path);
+  if (!in) return Status::NotFound(path + ": cannot open the sweep file (check the path)");
+  StatusOr<YAML::Node> node = ParseYaml(in, path);
+  if (!node.ok()) return node.status();
+  return ReadSweepNode(*node, path, DirectoryOf(path), depth, spec, layers, dir);
+}
+
 }  // namespace
+
+StatusOr<perch::v1::SweepSpec> LoadSweepText(const std::string& text, const std::string& source,
+                                             const std::string& base_dir,
+                                             const std::vector<std::string>& extra_sets) {
+  std::istringstream in(text);
+  StatusOr<YAML::Node> node = ParseYaml(in, source);
+  if (!node.ok()) return node.status();
+  perch::v1::SweepSpec spec;
+  std::vector<Layer> layers;
+  std::string dir;
+  PERCH_RETURN_IF_ERROR(ReadSweepNode(*node, source, base_dir, 0, &spec, &layers, &dir));
+  return Resolve(std::move(spec), dir, extra_sets, source, layers);
+}
 
 StatusOr<perch::v1::SweepSpec> LoadSweep(const std::string& path,
                                          const std::vector<std::string>& extra_sets) {

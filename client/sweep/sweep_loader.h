@@ -19,6 +19,13 @@ namespace perch::cli {
 StatusOr<perch::v1::SweepSpec> LoadSweep(const std::string& path,
                                          const std::vector<std::string>& extra_sets = {});
 
+/// As LoadSweep, for sweep YAML given as text (the Python package's perch.run): errors name
+/// `source` (e.g. "<string>") with line and column; `extends` and model_file are relative to
+/// `base_dir`.
+StatusOr<perch::v1::SweepSpec> LoadSweepText(const std::string& text, const std::string& source,
+                                             const std::string& base_dir,
+                                             const std::vector<std::string>& extra_sets = {});
+
 /// Resolves a spec already read (the model file relative to `base_dir`); `source` names it
 /// in errors. Used by LoadSweep and by the service for specs received over the wire.
 StatusOr<perch::v1::SweepSpec> ResolveSweep(perch::v1::SweepSpec spec, const std::string& base_dir,

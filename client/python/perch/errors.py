@@ -1,0 +1,22 @@
+"""Exceptions raised by perch: the command line's messages, as Python exceptions."""
+
+
+class PerchError(RuntimeError):
+    """A Perch operation failed (an I/O error, an internal error). The message is the one
+    the ``perch`` command line prints after ``perch COMMAND:``."""
+
+
+class InputError(PerchError, ValueError):
+    """Bad input, refused before any work started: the message names the file and line
+    (``sweep.yaml:7:3: ...``), the field or the argument, and says how to fix it. The
+    command line exits with status 2 for the same input."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """:func:`perch.run` was interrupted (Ctrl-C, or an exception raised by the progress
+    callback). Every thread has stopped; ``envelope`` holds what was done (``complete`` is
+    False), as ``perch run`` writes a partial envelope on Ctrl-C."""
+
+    def __init__(self, message, envelope):
+        super().__init__(message)
+        self.envelope = envelope

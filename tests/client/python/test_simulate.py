@@ -1,0 +1,141 @@
+"""perch.simulate and perch.params against the command line (`perch simulate --json`,
+`--trace`, `perch params --json`) run as real processes of the same build."""
+
+import io
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import perch
+from conftest import cli, cli_error
+
+
+def test_figures_equal_cli_json():
+    cases = [dict(surface="vertical", vn=1.4, vt=0.3),
+             dict(surface="inverted", vn=1.2, vt=0.0),
+             dict(surface="135", vn=2.0, vt=0.5, pitch=20, gripper="microspine"),
+             dict(surface="vertical", vn=2.8, vt=0.3, set={"foam.normal_damping": 4.2})]
+    seen = set()
+    for case in cases:
+        args = ["simulate", "--json", "--surface", case["surface"], "--vn", case["vn"],
+                "--vt", case["vt"]]
+        if "pitch" in case:
+            args += ["--pitch", case["pitch"]]
+        if "gripper" in case:
+            args += ["--gripper", case["gripper"]]
+        for k, v in case.get("set", {}).items():
+            args += ["--set", f"{k}={v}"]
+        expected = json.loads(cli(*args).stdout)
+        r = perch.simulate(**case)
+        assert r.json == expected
+        assert r.outcome == expected["outcome"]
+        for key, value in expected["figures"].items():
+            got = r.figures[key]
+            assert (math.isnan(got) if value is None else got == value), key
+        seen.add(r.outcome)
+    # The cases cover a perch and a failure, so equality is not of two constant answers.
+    assert "success" in seen and len(seen) >= 2, seen
+
+
+def test_result_attributes_and_repr():
+    r = perch.simulate(vn=1.4, vt=0.3)
+    assert r.success and r.outcome == "success"
+    assert r.latch_time_s == r.figures["latch_time_s"] and r.latch_time_s > 0
+    text = repr(r)
+    assert "success" in text and "latch" in text and "ms" in text
+    slow = perch.simulate(vn=0.3)
+    assert slow.outcome == "no_latch" and math.isnan(slow.latch_time_s)
+    assert "units" in perch.simulate.__doc__ or "m/s" in perch.simulate.__doc__
+
+
+def test_trace_equals_cli_trace_csv(tmp_path):
+    csv = tmp_path / "run.csv"
+    cli("simulate", "--vn", "1.4", "--vt", "0.3", "--trace", csv)
+    expected = pd.read_csv(csv, comment="#")
+    r = perch.simulate(vn=1.4, vt=0.3, trace=True)
+    df = r.trace.to_dataframe()
+    assert list(df.columns) == list(expected.columns)
+    assert len(df) == len(expected) > 10
+    assert list(df["phase"].astype(str)) == list(expected["phase"])
+    numeric = [c for c in expected.columns if c != "phase"]
+    # The CSV rounds (%.6f time, %.9g state, %.6g forces): equal to that precision.
+    np.testing.assert_allclose(df[numeric].to_numpy(), expected[numeric].to_numpy(),
+                               rtol=2e-6, atol=1e-6)
+    # A real trajectory: the sensor sees the landing.
+    assert r.trace.sensor_normal.max() > 1.0
+
+
+def test_trace_arrays_are_views_without_copies():
+    r = perch.simulate(vn=1.4, vt=0.3, trace=True)
+    values = r.trace.values
+    assert values.dtype == np.float64 and values.shape[1] == len(perch.Trace.columns)
+    assert not values.flags.owndata  # owned by the C++ buffer the simulator filled
+    df = r.trace.to_dataframe()
+    assert np.shares_memory(df["sensor_normal"].to_numpy(), values)
+    assert np.shares_memory(r.trace.t, values)
+    assert r.trace.t[0] == 0 and np.all(np.diff(r.trace.t) >= 0)
+    assert perch.simulate(vn=1.4).trace is None
+
+
+def test_effects_switch_on_a_library_effect():
+    base = perch.simulate(vn=1.4, vt=0.3)
+    slip = perch.simulate(vn=1.4, vt=0.3, effects=["pad_slip"])
+    via_set = perch.simulate(vn=1.4, vt=0.3, set={"effects.pad_slip.enabled": True})
+    assert slip.json == via_set.json
+    assert slip.json != base.json
+
+
+@pytest.mark.parametrize("kwargs,cli_args", [
+    (dict(vn=-1.0), ["--vn=-1"]),
+    (dict(vn=1.4, surface="sideways"), ["--vn", "1.4", "--surface", "sideways"]),
+    (dict(vn=1.4, set=["foam.no_such_key=3"]), ["--vn", "1.4", "--set", "foam.no_such_key=3"]),
+    (dict(vn=1.4, set={"body.mass": 1000}), ["--vn", "1.4", "--set", "body.mass=1000"]),
+    (dict(vn=1.4, effects=["no_such_effect"]), None),
+])
+def test_bad_input_raises_the_cli_message(kwargs, cli_args):
+    with pytest.raises(perch.InputError) as e:
+        perch.simulate(**kwargs)
+    assert isinstance(e.value, ValueError)
+    if cli_args is not None:
+        assert str(e.value) == cli_error("simulate", *cli_args)
+    else:
+        assert "no_such_effect" in str(e.value) and "pad_slip" in str(e.value)
+
+
+def test_model_file_error_names_file_and_line(tmp_path):
+    model = tmp_path / "gear.yaml"
+    model.write_text("foam:\n  normal_damping: 2.0\n  no_such_key: 1\n")
+    with pytest.raises(perch.InputError) as e:
+        perch.simulate(vn=1.4, model=model)
+    message = str(e.value)
+    assert f"{model}:3" in message
+    assert message == cli_error("simulate", "--vn", "1.4", "--model", model)
+
+
+def test_params_equal_cli_params_json():
+    expected = json.loads(cli("params", "--json").stdout)["parameters"]
+    df = perch.params()
+    assert list(df.index) == [p["name"] for p in expected]
+    for p in expected:
+        row = df.loc[p["name"]]
+        assert row["value"] == p["value"] and row["default"] == p["default"], p["name"]
+        assert row["unit"] == (p["unit"] or "")
+        assert (math.isnan(row["min"]) if p["min"] is None else row["min"] == p["min"])
+        assert row["description"] == p["doc"]
+    mass = df.loc["body.mass"]
+    assert (mass["value"], mass["unit"], mass["min"], mass["max"]) == (0.12, "kg", 0.005, 10)
+    assert not df["changed"].any()
+
+
+def test_params_prefix_and_overrides():
+    foam = perch.params("foam", set={"foam.normal_damping": 4.2})
+    assert all(name.startswith("foam") for name in foam.index)
+    assert foam.loc["foam.normal_damping", "value"] == 4.2
+    assert foam.loc["foam.normal_damping", "default"] == 2.1
+    assert foam.loc["foam.normal_damping", "changed"]
+    assert foam["changed"].sum() == 1
+    with pytest.raises(perch.InputError):
+        perch.params("no_such_prefix")
