@@ -14,7 +14,7 @@ Units are SI throughout (m/s, N, s), angles in degrees; figure names carry their
 the command line's message with file:line) or :class:`PerchError`.
 """
 
-from .errors import InputError, PerchError, RunInterrupted  # first: _perch raises them
+from .errors import InputError, PerchError  # first: _perch raises them
 from . import _perch
 from .simulation import SimulationResult, Trace, simulate, FIGURE_UNITS, TRACE_UNITS
 from .parameters import params
@@ -32,6 +32,6 @@ OUTCOMES = tuple(_perch.outcomes)
 __all__ = [
     "simulate", "SimulationResult", "Trace", "params", "run", "load_sweep", "Envelope",
     "Comparison", "Progress", "read_envelope", "synth", "calibrate", "read_trials",
-    "CalibrationResult", "Client", "InputError", "PerchError", "RunInterrupted", "OUTCOMES",
+    "CalibrationResult", "Client", "InputError", "PerchError", "OUTCOMES",
     "FIGURE_UNITS", "TRACE_UNITS",
 ]

@@ -8,7 +8,6 @@ import sys
 
 from . import _perch
 from ._common import path_string, set_strings
-from .errors import RunInterrupted
 
 # The colours of the command line's figures (client/plot/envelope_plot.h), so a Python
 # figure reads like envelope.png.
@@ -123,15 +122,18 @@ def run(sweep, threads=None, progress=True, set=None, cells_per_job=1, samples_p
 
     The simulation runs on ``threads`` C++ threads with the GIL released: other Python
     threads (another ``run`` too) go on meanwhile. Ctrl-C stops it cleanly: every thread
-    finishes its trajectory and :class:`perch.RunInterrupted` (a KeyboardInterrupt) is
-    raised with the partial envelope in its ``envelope`` attribute.
+    finishes its trajectory, then KeyboardInterrupt is raised with the partial envelope
+    (``complete`` False) in its ``envelope`` attribute (``except KeyboardInterrupt as e:
+    e.envelope.save(...)``). Uncaught, it ends Python as any Ctrl-C does (exit status 130
+    in a shell, like ``perch run``).
 
     Args:
         sweep: a sweep YAML path, YAML text or a dict (``client/examples/README.md``).
         threads: worker threads (default: all cores).
         progress: True prints the command line's progress line on stderr; False nothing;
             a callable receives a :class:`Progress` about every ``progress_interval`` s
-            (on the calling thread; an exception it raises stops the run and is re-raised).
+            (on the calling thread; an exception it raises stops the run and is re-raised,
+            with the partial envelope in its ``envelope`` attribute).
         set: overrides for every configuration's model, as ``perch run --set``.
         cells_per_job, samples_per_job: scheduling only (the envelope is the same).
 
@@ -140,7 +142,7 @@ def run(sweep, threads=None, progress=True, set=None, cells_per_job=1, samples_p
 
     Raises:
         perch.InputError: a bad sweep (file:line), refused before any work starts.
-        perch.RunInterrupted: Ctrl-C (KeyboardInterrupt) with the partial envelope.
+        KeyboardInterrupt: Ctrl-C, with the partial envelope in ``.envelope``.
     """
     loaded = sweep if isinstance(sweep, _perch.Sweep) else load_sweep(sweep, set)
     if threads is None:
@@ -160,10 +162,16 @@ def run(sweep, threads=None, progress=True, set=None, cells_per_job=1, samples_p
             printer.finish()
     env = Envelope(data)
     if error is not None:
-        if isinstance(error, KeyboardInterrupt):
-            raise RunInterrupted(
-                f"{env.name}: interrupted after {data.trajectories:,} trajectories, partial "
-                "envelope in .envelope", env) from error
+        # The exception itself (a plain KeyboardInterrupt for Ctrl-C, so Python still ends
+        # with SIGINT when nothing catches it), carrying what was done.
+        if isinstance(error, KeyboardInterrupt) and not error.args:
+            error.args = (f"{env.name}: interrupted after {data.trajectories:,} of "
+                          f"{loaded.cells * loaded.samples_per_cell:,} trajectories; the "
+                          "partial envelope is in .envelope",)
+        try:
+            error.envelope = env
+        except AttributeError:
+            pass
         raise error
     return env
 

@@ -10,13 +10,3 @@ class InputError(PerchError, ValueError):
     """Bad input, refused before any work started: the message names the file and line
     (``sweep.yaml:7:3: ...``), the field or the argument, and says how to fix it. The
     command line exits with status 2 for the same input."""
-
-
-class RunInterrupted(KeyboardInterrupt):
-    """:func:`perch.run` was interrupted (Ctrl-C, or an exception raised by the progress
-    callback). Every thread has stopped; ``envelope`` holds what was done (``complete`` is
-    False), as ``perch run`` writes a partial envelope on Ctrl-C."""
-
-    def __init__(self, message, envelope):
-        super().__init__(message)
-        self.envelope = envelope

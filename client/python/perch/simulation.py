@@ -74,11 +74,10 @@ class Trace:
         ``values``."""
         import pandas as pd
 
-        df = pd.DataFrame(self.values, columns=list(Trace.columns), copy=False)
-        df["phase"] = pd.Categorical.from_codes(
-            self.values[:, Trace.columns.index("phase")].astype(np.int8),
-            categories=list(Trace.phase_names))
-        return df
+        columns = {name: self.values[:, i] for i, name in enumerate(Trace.columns)}
+        columns["phase"] = pd.Categorical.from_codes(columns["phase"].astype(np.int8),
+                                                     categories=list(Trace.phase_names))
+        return pd.DataFrame(columns, copy=False)
 
     def __repr__(self):
         if len(self) == 0:

@@ -84,10 +84,10 @@ def progress(p):
 try:
     env = perch.run(sweep, threads=2, progress=progress, progress_interval=0.02)
     print(json.dumps({"interrupted": False}))
-except perch.RunInterrupted as e:
+except KeyboardInterrupt as e:
     cells = e.envelope.cells
     e.envelope.save(sys.argv[2])
-    print(json.dumps({"interrupted": True, "is_keyboard": isinstance(e, KeyboardInterrupt),
+    print(json.dumps({"interrupted": True, "is_keyboard": type(e) is KeyboardInterrupt,
                       "complete": e.envelope.complete, "done": e.envelope.trajectories,
                       "total": sweep.cells * sweep.samples_per_cell,
                       "n_sum": int(cells["n"].sum())}), flush=True)
@@ -136,4 +136,4 @@ def test_uncaught_ctrl_c_ends_python_like_keyboard_interrupt(tmp_path):
         child.kill()
     # Python ends an uncaught KeyboardInterrupt by re-raising SIGINT on itself.
     assert child.returncode == -signal.SIGINT, (child.returncode, err)
-    assert "RunInterrupted" in err and "Traceback" in err
+    assert "KeyboardInterrupt: big: interrupted after" in err and "Traceback" in err

@@ -17,7 +17,9 @@ def test_figures_equal_cli_json():
     cases = [dict(surface="vertical", vn=1.4, vt=0.3),
              dict(surface="inverted", vn=1.2, vt=0.0),
              dict(surface="135", vn=2.0, vt=0.5, pitch=20, gripper="microspine"),
-             dict(surface="vertical", vn=2.8, vt=0.3, set={"foam.normal_damping": 4.2})]
+             dict(surface="vertical", vn=2.8, vt=0.3, set={"foam.normal_damping": 4.2}),
+             dict(surface="vertical", vn=2.9, vt=0.3),
+             dict(surface="vertical", vn=0.3, vt=0.0)]
     seen = set()
     for case in cases:
         args = ["simulate", "--json", "--surface", case["surface"], "--vn", case["vn"],
@@ -60,10 +62,12 @@ def test_trace_equals_cli_trace_csv(tmp_path):
     assert list(df.columns) == list(expected.columns)
     assert len(df) == len(expected) > 10
     assert list(df["phase"].astype(str)) == list(expected["phase"])
-    numeric = [c for c in expected.columns if c != "phase"]
-    # The CSV rounds (%.6f time, %.9g state, %.6g forces): equal to that precision.
-    np.testing.assert_allclose(df[numeric].to_numpy(), expected[numeric].to_numpy(),
-                               rtol=2e-6, atol=1e-6)
+    # Every value, printed with the CSV's formats (TRACE_FORMAT.md: %.6f time, %.9g state,
+    # %.6g forces), is the CSV's text.
+    lines = [line for line in csv.read_text().splitlines() if not line.startswith("#")][1:]
+    formats = ["%.6f"] + ["%.9g"] * 6 + ["%s"] + ["%.6g"] * (len(df.columns) - 8)
+    for line, row in zip(lines, df.itertuples(index=False)):
+        assert ",".join(f % v for f, v in zip(formats, row)) == line
     # A real trajectory: the sensor sees the landing.
     assert r.trace.sensor_normal.max() > 1.0
 
@@ -81,11 +85,12 @@ def test_trace_arrays_are_views_without_copies():
 
 
 def test_effects_switch_on_a_library_effect():
-    base = perch.simulate(vn=1.4, vt=0.3)
-    slip = perch.simulate(vn=1.4, vt=0.3, effects=["pad_slip"])
-    via_set = perch.simulate(vn=1.4, vt=0.3, set={"effects.pad_slip.enabled": True})
+    # Section III-C's slip: high v_t at low v_n drags the pads before they grip.
+    base = perch.simulate(vn=1.0, vt=0.6)
+    slip = perch.simulate(vn=1.0, vt=0.6, effects=["pad_slip"])
+    via_set = perch.simulate(vn=1.0, vt=0.6, set={"effects.pad_slip.enabled": True})
     assert slip.json == via_set.json
-    assert slip.json != base.json
+    assert (base.outcome, slip.outcome) == ("success", "slip")
 
 
 @pytest.mark.parametrize("kwargs,cli_args", [
