@@ -62,8 +62,10 @@ def test_calibrate_names_a_hidden_effect_like_the_cli(tmp_path):
     got = dict(r.json)
     got.pop("timing_s")
     assert got == expected
-    assert r.verdict == expected["verdict"]
-    assert r.effect == expected["effect"]
+    assert r.verdict == expected["verdict"] == "named"
+    assert r.effect == expected["effect"] == "pad_slip"
+    travel = r.parameters.set_index("name").loc["pad_slip.max_travel"]
+    assert travel.interval95_lo < 0.004 < travel.interval95_hi  # the hidden value
     assert list(r.parameters["name"]) == [p["name"] for p in expected["parameters"]]
     assert r.gap_before == expected["gap_before"] and r.gap_after == expected["gap_after"]
     assert "verdict" in (tmp_path / "py" / "calibration.json").read_text()

@@ -49,9 +49,20 @@ def test_client_submits_watches_and_fetches_the_envelope(cluster, tmp_path):
     assert client.wait(sweep_id).csv_text() == env.csv_text()
 
 
-def test_client_bad_sweep_and_missing_coordinator(cluster, tmp_path):
+def test_client_errors_carry_the_cli_messages(cluster, tmp_path):
+    # No coordinator on the domain: the message `perch status` prints.
+    client = perch.Client(domain=cluster.domain, timeout=1)
     with pytest.raises(perch.PerchError) as e:
-        perch.Client(domain=cluster.domain, timeout=1)
-    assert "coordinator" in str(e.value).lower()
+        client.status()
+    r = cli("status", "--domain", cluster.domain, "--timeout", 1, check=False)
+    assert r.returncode == 1 and r.stderr.strip() == f"perch status: {e.value}"
+    assert f"domain {cluster.domain}" in str(e.value)
+    # A bad sweep is refused before anything is sent, as by `perch submit`.
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nsamples_per_cell: -3\n")
+    with pytest.raises(perch.InputError) as e:
+        client.submit(bad)
+    r = cli("submit", bad, "--domain", cluster.domain, check=False)
+    assert r.returncode == 2 and r.stderr.strip() == f"perch submit: {e.value}"
     with pytest.raises(NotImplementedError):
         perch.Client("http://127.0.0.1:8080")
