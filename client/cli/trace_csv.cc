@@ -1,7 +1,7 @@
 #include "client/cli/trace_csv.h"
 
-#include <cerrno>
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <iterator>
 
@@ -15,12 +15,15 @@ const char* PhaseName(model::Phase p) {
 void TraceValues(const sim::TraceSample& s, double v[kNumTraceColumns]) {
   const auto& f = s.forces;
   const double values[kNumTraceColumns] = {
-      s.t,           s.state.x,         s.state.y,        s.state.theta,
-      s.state.vx,    s.state.vy,        s.state.omega,    static_cast<double>(s.phase),
-      f.collapse.y(), f.foam[0].x(),    f.foam[0].y(),    f.foam[1].x(),
-      f.foam[1].y(), f.wall.x(),        f.wall.y(),       f.rebound.x(),
-      f.rebound.y(), f.gravity.x(),     f.gravity.y(),    f.pad_load.shear,
-      f.pad_load.normal, s.load_fraction, s.sensor_normal, s.sensor_shear};
+      // time, state, phase
+      s.t, s.state.x, s.state.y, s.state.theta, s.state.vx, s.state.vy, s.state.omega,
+      static_cast<double>(s.phase),
+      // forces
+      f.collapse.y(), f.foam[0].x(), f.foam[0].y(), f.foam[1].x(), f.foam[1].y(), f.wall.x(),
+      f.wall.y(), f.rebound.x(), f.rebound.y(), f.gravity.x(), f.gravity.y(), f.pad_load.shear,
+      f.pad_load.normal,
+      // load and sensor
+      s.load_fraction, s.sensor_normal, s.sensor_shear};
   std::copy(std::begin(values), std::end(values), v);
 }
 

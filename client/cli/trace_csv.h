@@ -14,11 +14,13 @@ namespace perch::cli {
 /// package's arrays both come from this table. `phase` is a name in the CSV and
 /// kTracePhaseNames' index in TraceValues().
 inline constexpr const char* kTraceColumns[] = {
-    "t",          "x",         "y",         "theta",         "vx",
-    "vy",         "omega",     "phase",     "collapse_n",    "foam1_t",
-    "foam1_n",    "foam2_t",   "foam2_n",   "wall_t",        "wall_n",
-    "rebound_t",  "rebound_n", "gravity_t", "gravity_n",     "pad_shear",
-    "pad_normal", "load_fraction", "sensor_normal", "sensor_shear"};
+    // time, state (m, rad, m/s, rad/s) and phase
+    "t", "x", "y", "theta", "vx", "vy", "omega", "phase",
+    // forces on the vehicle, N
+    "collapse_n", "foam1_t", "foam1_n", "foam2_t", "foam2_n", "wall_t", "wall_n", "rebound_t",
+    "rebound_n", "gravity_t", "gravity_n", "pad_shear", "pad_normal",
+    // pad load over the limit surface, and the force/torque sensor, N
+    "load_fraction", "sensor_normal", "sensor_shear"};
 inline constexpr int kNumTraceColumns = sizeof(kTraceColumns) / sizeof(kTraceColumns[0]);
 /// Names of model::Phase values, indexed by the enum's value.
 inline constexpr const char* kTracePhaseNames[] = {"approach", "engaging", "latched"};

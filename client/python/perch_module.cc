@@ -69,8 +69,7 @@ void Check(const Status& st) {
 }
 
 double Now() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
 cli::ModelSource Source(const std::string& model_file, const std::string& gripper,
@@ -100,10 +99,10 @@ class ArrayTraceSink final : public sim::TraceSink {
     py::capsule owner(owned, [](void* p) { delete static_cast<std::vector<double>*>(p); });
     const auto rows = static_cast<py::ssize_t>(owned->size() / cli::kNumTraceColumns);
     const auto cols = static_cast<py::ssize_t>(cli::kNumTraceColumns);
-    return py::array_t<double>({rows, cols},
-                               {cols * static_cast<py::ssize_t>(sizeof(double)),
-                                static_cast<py::ssize_t>(sizeof(double))},
-                               owned->data(), owner);
+    return py::array_t<double>(
+        {rows, cols},
+        {cols * static_cast<py::ssize_t>(sizeof(double)), static_cast<py::ssize_t>(sizeof(double))},
+        owned->data(), owner);
   }
 
  private:
@@ -308,8 +307,7 @@ py::list Panels(const EnvelopeData& e) {
     py::dict failures;
     for (sim::Outcome o : sim::kAllOutcomes) {
       if (o == sim::Outcome::kSuccess) continue;
-      failures[py::str(std::string(sim::OutcomeName(o)))] =
-          s.failure_cells[sim::OutcomeIndex(o)];
+      failures[py::str(std::string(sim::OutcomeName(o)))] = s.failure_cells[sim::OutcomeIndex(o)];
     }
     d["failure_cells"] = failures;
     out.append(d);
@@ -460,7 +458,6 @@ std::string Calibrate(const std::string& measured, const std::string& model_file
   }
   return Check(std::move(result)).dump();
 }
-
 
 // --- the distributed service (DDS client, as perch submit/status/envelope/cancel) ---------
 
@@ -621,7 +618,8 @@ PYBIND11_MODULE(_perch, m) {
       [](const std::string& model_file, const std::string& gripper,
          const std::vector<std::string>& sets, const std::vector<std::string>& effects,
          const std::string& prefix) {
-        const perch::v1::Model model = Check(cli::LoadModel(Source(model_file, gripper, sets, effects)));
+        const perch::v1::Model model =
+            Check(cli::LoadModel(Source(model_file, gripper, sets, effects)));
         return cli::ParametersJson(model, prefix).dump();
       },
       py::arg("model_file"), py::arg("gripper"), py::arg("sets"), py::arg("effects"),

@@ -34,6 +34,26 @@ TEST(SweepLoaderTest, ResolvesConfigurationsIntoCompleteModels) {
   EXPECT_DOUBLE_EQ(spec->configurations(1).resolved_model().body().mass(), 0.12);
 }
 
+TEST(SweepLoaderTest, TextLoadsAsTheFileDoesAndNamesItsSourceInErrors) {
+  const std::string path = Write("text.yaml", kGood);
+  auto from_file = LoadSweep(path);
+  auto from_text = LoadSweepText(kGood, "<string>", testing::TempDir());
+  ASSERT_TRUE(from_file.ok() && from_text.ok()) << from_text.status().message();
+  EXPECT_EQ(from_file->SerializeAsString(), from_text->SerializeAsString());
+  // `extends` is relative to the base directory given.
+  auto extended = LoadSweepText("extends: text.yaml\nname: ext\n", "<string>", testing::TempDir());
+  ASSERT_TRUE(extended.ok()) << extended.status().message();
+  EXPECT_EQ(extended->name(), "ext");
+  EXPECT_EQ(extended->configurations_size(), 2);
+  auto bad = LoadSweepText("name: t\nsamples_per_cell: 4\nno_such_key: 1\n", "<string>", ".");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().message().rfind("<string>:3", 0), 0u) << bad.status().message();
+  auto syntax = LoadSweepText("name: [\n", "<dict>", ".");
+  ASSERT_FALSE(syntax.ok());
+  EXPECT_NE(syntax.status().message().find("<dict>:"), std::string::npos);
+  EXPECT_NE(syntax.status().message().find("not valid YAML"), std::string::npos);
+}
+
 TEST(SweepLoaderTest, ErrorsNameFileLineAndFix) {
   struct Case {
     const char* yaml;
