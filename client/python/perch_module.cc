@@ -422,8 +422,8 @@ py::dict Synth(const std::string& design_path, const std::vector<std::string>& e
 std::string Calibrate(const std::string& measured, const std::string& model_file,
                       const std::string& out_dir, const std::vector<double>& scatter, int samples,
                       uint64_t seed, int threads, const std::vector<std::string>& candidates,
-                      bool score_only, int bootstrap, double lapse, bool envelopes,
-                      std::function<void(const std::string&)> log) {
+                      const std::vector<std::string>& base_shifts, bool score_only, int bootstrap,
+                      double lapse, bool envelopes, std::function<void(const std::string&)> log) {
   if (scatter.size() != 3 || scatter[0] < 0 || scatter[1] < 0 || scatter[2] < 0) {
     Check(Status::InvalidArgument(
         "scatter: give three values >= 0: v_n [m/s], v_t [m/s], pitch [deg]"));
@@ -440,6 +440,7 @@ std::string Calibrate(const std::string& measured, const std::string& model_file
   o.seed = seed;
   o.threads = threads;
   o.candidates = candidates;
+  if (!base_shifts.empty()) o.base_shifts = base_shifts;
   o.score_only = score_only;
   o.bootstrap = bootstrap;
   o.lapse = lapse;
@@ -669,6 +670,6 @@ PYBIND11_MODULE(_perch, m) {
         py::arg("scatter_scale"), py::arg("modeless"), py::arg("missing"), py::arg("trials"));
   m.def("calibrate", &Calibrate, py::arg("measured"), py::arg("model_file"), py::arg("out_dir"),
         py::arg("scatter"), py::arg("samples"), py::arg("seed"), py::arg("threads"),
-        py::arg("candidates"), py::arg("score_only"), py::arg("bootstrap"), py::arg("lapse"),
-        py::arg("envelopes"), py::arg("log"));
+        py::arg("candidates"), py::arg("base_shifts"), py::arg("score_only"), py::arg("bootstrap"),
+        py::arg("lapse"), py::arg("envelopes"), py::arg("log"));
 }

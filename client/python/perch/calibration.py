@@ -117,7 +117,7 @@ class CalibrationResult:
 
 
 def calibrate(trials, model=None, out=None, scatter=(0.05, 0.05, 2.0), samples=64, seed=1,
-              threads=2, candidates=None, bootstrap=200, lapse=None, envelopes=True,
+              threads=2, candidates=None, base_shifts=None, bootstrap=200, lapse=None, envelopes=True,
               score_only=False, log=None):
     """Runs ``perch calibrate``'s workflow on launcher trials.
 
@@ -131,6 +131,8 @@ def calibrate(trials, model=None, out=None, scatter=(0.05, 0.05, 2.0), samples=6
         seed: seed of the prediction's draws.
         threads: threads.
         candidates: effects to try (default: the whole library, ``perch effects``).
+        base_shifts: base shifts to try beside them (``--base-shifts``: ``["default"]`` the
+            whole table, ``["none"]`` none, or names such as ``"foam.damping"``).
         bootstrap: parametric-bootstrap replicates for the fit tests.
         lapse: fix the lapse rate instead of fitting it.
         envelopes: also compute the before/after envelopes and the discrepancy map.
@@ -165,7 +167,7 @@ def calibrate(trials, model=None, out=None, scatter=(0.05, 0.05, 2.0), samples=6
     try:
         document = _perch.calibrate(path, path_string(model), out, [float(s) for s in scatter],
                                     int(samples), int(seed), int(threads), name_list(candidates),
-                                    bool(score_only), int(bootstrap),
+                                    name_list(base_shifts), bool(score_only), int(bootstrap),
                                     -1.0 if lapse is None else float(lapse), bool(envelopes), log)
     finally:
         if temporary:

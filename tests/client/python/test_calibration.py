@@ -50,10 +50,10 @@ def test_calibrate_names_a_hidden_effect_like_the_cli(tmp_path):
     perch.synth(DESIGN, effects=["pad_slip.max_travel=0.004"], seed=1, trials=6,
                 out=tmp_path / "trials.csv")
     args = dict(samples=24, bootstrap=20, candidates=["pad_slip", "latch_bounce"],
-                envelopes=False, threads=2)
+                base_shifts=["none"], envelopes=False, threads=2)
     cli("calibrate", "--measured", tmp_path / "trials.csv", "--out", tmp_path / "cli",
         "--samples", 24, "--bootstrap", 20, "--candidates", "pad_slip", "latch_bounce",
-        "--no-envelopes", "--threads", 2, "--quiet")
+        "--base-shifts", "none", "--no-envelopes", "--threads", 2, "--quiet")
     expected = json.loads((tmp_path / "cli" / "calibration.json").read_text())
     lines = []
     r = perch.calibrate(tmp_path / "trials.csv", out=tmp_path / "py", log=lines.append, **args)
