@@ -28,6 +28,8 @@ PACKAGES=(
   python3-pandas zsh bash-completion man-db
   # the dashboard's browser tests (tests/web) and the REST API's TLS (cpp-httplib + OpenSSL)
   chromium chromium-driver python3-selenium libssl-dev
+  # the Python package (import perch, client/python): pybind11 and what its results use
+  pybind11-dev python3-pybind11 python3-dev python3-numpy python3-matplotlib python3-pytest
 )
 
 log() { printf '[setup] %s\n' "$*"; }
