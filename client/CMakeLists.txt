@@ -57,6 +57,7 @@ add_library(perch_cli_lib STATIC
   cli/run_command.cc
   cli/run_state.cc
   cli/samples_csv.cc
+  cli/serve_command.cc
   cli/service_commands.cc
   cli/simulate_command.cc
   cli/trace_csv.cc
@@ -69,6 +70,30 @@ target_link_libraries(perch_cli_lib PUBLIC perch_sim perch_runner perch_envelope
 # The calibration library uses the CLI's model and sweep loading; the CLI uses calibration.
 target_link_libraries(perch_calibration PUBLIC perch_cli_lib)
 target_link_libraries(perch_cli_lib PUBLIC perch_calibration)
+# `perch serve` uses the REST API (service/api), which uses the CLI's outputs and loader.
+target_link_libraries(perch_cli_lib PUBLIC perch_api)
+
+# Design optimisation (`perch optimize`, client/optimize/OPTIMIZE_FORMAT.md).
+add_library(perch_optimize STATIC
+  optimize/design_overlay.cc
+  optimize/evaluator.cc
+  optimize/optimize.cc
+  optimize/optimize_command.cc
+  optimize/plots.cc
+  optimize/search.cc
+  optimize/sensitivity.cc
+  optimize/spec_loader.cc
+)
+target_include_directories(perch_optimize PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(perch_optimize PUBLIC perch_cli_lib perch_runner perch_envelope
+                      PkgConfig::CAIRO NLopt::nlopt_cxx nlohmann_json::nlohmann_json)
+# `perch run --model` applies a model overlay as perch optimize does.
+target_link_libraries(perch_cli_lib PUBLIC perch_optimize)
 
 add_executable(perch cli/main.cc)
 target_link_libraries(perch PRIVATE perch_cli_lib)
+
+# The Python package `perch` (PYTHONPATH=build/python).
+if(PERCH_PYTHON)
+  add_subdirectory(python)
+endif()

@@ -72,21 +72,51 @@ add_test(NAME run_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})
 
+# --- the Python package (client/python), with Debian's pytest --------------------------
+if(PERCH_PYTHON)
+  foreach(t simulate run concurrency calibration client example)
+    add_test(NAME python_${t}_test
+             COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                     ${CMAKE_CURRENT_SOURCE_DIR}/client/python/test_${t}.py)
+    set_tests_properties(python_${t}_test PROPERTIES
+      ENVIRONMENT "PYTHONPATH=${PERCH_PYTHON_DIR};PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
+      TIMEOUT 1200)
+  endforeach()
+  set_tests_properties(python_calibration_test PROPERTIES RUN_SERIAL TRUE)
+endif()
+
 # --- the distributed service, with real processes (tests/service/*.py) -------------------
 add_executable(perch-dds-inject service/dds_inject.cc)
 target_link_libraries(perch-dds-inject PRIVATE perch_transport perch_store CLI11::CLI11)
 foreach(t distributed worker_death coordinator_death two_hosts bad_input store_failure hung_worker
-          calibrate_service forged_result bench_worker
-          coordinator_restarts loaded_machine schema_migration)
+          calibrate_service forged_result bench_worker optimize_service
+          coordinator_restarts loaded_machine schema_migration rest_api api_events)
   add_test(NAME service_${t}_test
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/test_${t}.py)
   set_tests_properties(service_${t}_test PROPERTIES
     ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
     TIMEOUT 600 RUN_SERIAL TRUE)
 endforeach()
+# The dashboard in Debian's chromium (chromedriver, python3-selenium): screenshots in
+# test-output/web/ of the build directory.
+foreach(case live hover compare serve)
+  add_test(NAME web_dashboard_${case}_test
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/web/test_dashboard.py ${case})
+  set_tests_properties(web_dashboard_${case}_test PROPERTIES
+    ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR};PERCH_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output/web"
+    TIMEOUT 600 RUN_SERIAL TRUE)
+endforeach()
+perch_test(api_token_test SOURCES service/api/api_token_test.cc LIBS perch_api)
 perch_test(coordinator_test SOURCES service/coordinator_test.cc
            LIBS perch_coordinator perch_service_client perch_cli_lib)
 
 add_subdirectory(deploy)
 add_subdirectory(security)
 add_subdirectory(twin)
+
+# Design optimisation (issue 16): the search on problems with known optima, Morris, overlays;
+# the CLI with real runs (bad specs, threads, --model, SIGINT).
+perch_test(optimize_search_test SOURCES client/optimize/search_test.cc LIBS perch_optimize)
+add_test(NAME optimize_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/optimize/optimize_cli_test.sh
+                 $<TARGET_FILE:perch> ${CMAKE_SOURCE_DIR})

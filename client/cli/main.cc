@@ -13,8 +13,10 @@
 #include "client/cli/help_export.h"
 #include "client/cli/params_command.h"
 #include "client/cli/run_command.h"
+#include "client/cli/serve_command.h"
 #include "client/cli/service_commands.h"
 #include "client/cli/simulate_command.h"
+#include "client/optimize/optimize_command.h"
 
 namespace {
 
@@ -63,11 +65,13 @@ int main(int argc, char** argv) {
   perch::cli::AddEffectsCommand(app, &exit_code);
   perch::cli::AddSynthCommand(app, &exit_code);
   perch::cli::AddCalibrateCommand(app, &exit_code);
+  perch::cli::AddOptimizeCommand(app, &exit_code);
   perch::cli::AddSubmitCommand(app, &exit_code);
   perch::cli::AddStatusCommand(app, &exit_code);
   perch::cli::AddWatchCommand(app, &exit_code);
   perch::cli::AddCancelCommand(app, &exit_code);
   perch::cli::AddWorkersCommand(app, &exit_code);
+  perch::cli::AddServeCommand(app, &exit_code);
   perch::cli::AddHelpExportCommands(app, &exit_code);
   CheckNumbers(&app);
   try {

@@ -188,8 +188,7 @@ nlohmann::ordered_json AdaptiveJson(const Envelope& env) {
 
 }  // namespace
 
-Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path) {
-  (void)prov;  // provenance is in the sidecar (WriteEnvelopeCsvMetadata) and envelope.json
+std::string EnvelopeCsvText(const Envelope& env) {
   std::ostringstream out;
   bool first = true;
   for (const Column& c : kLeadColumns) out << (first ? "" : ",") << c.name, first = false;
@@ -204,7 +203,12 @@ Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::
   for (size_t i = 0; i < env.refined.size(); ++i) {
     CsvRow(out, env.cells.size() + i, env, env.refined[i]);
   }
-  return WriteFile(path, out.str());
+  return out.str();
+}
+
+Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path) {
+  (void)prov;  // provenance is in the sidecar (WriteEnvelopeCsvMetadata) and envelope.json
+  return WriteFile(path, EnvelopeCsvText(env));
 }
 
 Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_name,
@@ -265,6 +269,40 @@ Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_n
   return WriteFile(path, j.dump(1) + "\n");
 }
 
+nlohmann::ordered_json PanelJson(const Panel& p) {
+  return {{"configuration", p.configuration},
+          {"surface_angle_deg", p.surface_angle},
+          {"pitch_deg", p.pitch},
+          {"normal_velocities", p.normal_velocities},
+          {"tangential_velocities", p.tangential_velocities}};
+}
+
+nlohmann::ordered_json CellJson(const CellStats& c) {
+  nlohmann::ordered_json counts;
+  for (sim::Outcome o : sim::kAllOutcomes) {
+    counts[std::string(sim::OutcomeName(o))] = c.counts[sim::OutcomeIndex(o)];
+  }
+  return nlohmann::ordered_json(
+      {{"panel", c.panel},
+       {"vn_index", c.vn_index},
+       {"vt_index", c.vt_index},
+       {"normal_velocity", c.normal_velocity},
+       {"tangential_velocity", c.tangential_velocity},
+       {"n", c.n},
+       {"k", c.k},
+       {"counts", counts},
+       {"p_hat", Num(c.p_hat)},
+       {"wilson", {Num(c.wilson_lo), Num(c.wilson_hi)}},
+       {"jeffreys", {Num(c.jeffreys_lo), Num(c.jeffreys_hi)}},
+       {"dominant_failure",
+        c.has_failure ? nlohmann::ordered_json(std::string(sim::OutcomeName(c.dominant_failure)))
+                      : nlohmann::ordered_json()},
+       {"uncertain_boundary", c.uncertain()},
+       {"mean_peak_rebound_force_n", Num(c.mean_peak_rebound_force)},
+       {"mean_limit_margin", Num(c.mean_limit_margin)},
+       {"mean_latch_time_s", Num(c.mean_latch_time)}});
+}
+
 Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
                          const perch::v1::SweepSpec& resolved, const std::string& path) {
   nlohmann::ordered_json j;
@@ -286,37 +324,9 @@ Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
   }
   j["sweep"] = nlohmann::ordered_json::parse(spec_json);
   j["panels"] = nlohmann::ordered_json::array();
-  for (const Panel& p : env.panels) {
-    j["panels"].push_back({{"configuration", p.configuration},
-                           {"surface_angle_deg", p.surface_angle},
-                           {"pitch_deg", p.pitch},
-                           {"normal_velocities", p.normal_velocities},
-                           {"tangential_velocities", p.tangential_velocities}});
-  }
+  for (const Panel& p : env.panels) j["panels"].push_back(PanelJson(p));
   auto cell_json = [&](const CellStats& c) {
-    nlohmann::ordered_json counts;
-    for (sim::Outcome o : sim::kAllOutcomes) {
-      counts[std::string(sim::OutcomeName(o))] = c.counts[sim::OutcomeIndex(o)];
-    }
-    nlohmann::ordered_json cell = {
-        {"panel", c.panel},
-        {"vn_index", c.vn_index},
-        {"vt_index", c.vt_index},
-        {"normal_velocity", c.normal_velocity},
-        {"tangential_velocity", c.tangential_velocity},
-        {"n", c.n},
-        {"k", c.k},
-        {"counts", counts},
-        {"p_hat", Num(c.p_hat)},
-        {"wilson", {Num(c.wilson_lo), Num(c.wilson_hi)}},
-        {"jeffreys", {Num(c.jeffreys_lo), Num(c.jeffreys_hi)}},
-        {"dominant_failure",
-         c.has_failure ? nlohmann::ordered_json(std::string(sim::OutcomeName(c.dominant_failure)))
-                       : nlohmann::ordered_json()},
-        {"uncertain_boundary", c.uncertain()},
-        {"mean_peak_rebound_force_n", Num(c.mean_peak_rebound_force)},
-        {"mean_limit_margin", Num(c.mean_limit_margin)},
-        {"mean_latch_time_s", Num(c.mean_latch_time)}};
+    nlohmann::ordered_json cell = CellJson(c);
     if (c.adaptive) {
       cell["cell"] = c.key;
       cell["depth"] = c.depth;

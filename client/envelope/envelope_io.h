@@ -5,6 +5,7 @@
 // function of the envelope and provenance, so equal envelopes give byte-identical files.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "client/envelope/envelope.h"
@@ -37,7 +38,9 @@ inline constexpr const char* kEnvelopeCsvFormat = "perch.envelope.csv.v2";
 /// verdict column per level; refined points are rows after the grid cells.
 inline constexpr const char* kAdaptiveEnvelopeCsvFormat = "perch.envelope-adaptive.csv.v1";
 
-/// envelope.csv: a header and one row per cell; empty fields for missing values.
+/// envelope.csv's content: a header and one row per cell; empty fields for missing values.
+std::string EnvelopeCsvText(const Envelope& env);
+/// Writes EnvelopeCsvText(env) to `path` (atomically).
 Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path);
 /// The W3C CSVW metadata of the CSV called `csv_name` (beside it): format version, every
 /// column's datatype, unit and meaning, and the provenance.
@@ -46,6 +49,11 @@ Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_n
                                 const std::string& path, const Envelope* env = nullptr);
 Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
                          const perch::v1::SweepSpec& resolved, const std::string& path);
+
+/// One panel as envelope.json writes it in "panels".
+nlohmann::ordered_json PanelJson(const Panel& p);
+/// One cell as envelope.json writes it in "cells" (panel, vn_index, ..., means).
+nlohmann::ordered_json CellJson(const CellStats& c);
 
 /// Reads envelope.json (written by WriteEnvelopeJson); `spec` and `prov` are optional.
 StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov = nullptr,
