@@ -81,6 +81,10 @@ def runtime_packages_cover_the_binaries():
         check(os.access(path, os.X_OK), f"{path} missing: build perch, perch-coordinator and perch-worker first")
         ldd = subprocess.run(["ldd", path], capture_output=True, text=True, check=True).stdout
         where = dict(re.findall(r"^\s*(\S+) => (\S+)", ldd, re.M))
+        # The dynamic loader (NEEDED explicitly by binaries linked with -fPIC libraries) is
+        # listed by its path alone: "/lib64/ld-linux-x86-64.so.2 (0x...)".
+        for path in re.findall(r"^\s*(/\S+) \(0x", ldd, re.M):
+            where.setdefault(os.path.basename(path), path)
         elf = subprocess.run(["readelf", "-d", path], capture_output=True, text=True, check=True).stdout
         for lib in re.findall(r"\(NEEDED\).*\[(.+)\]", elf):
             check(lib in where, f"{b}: {lib} not found by ldd")
