@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "client/cli/model_loading.h"
+#include "common/util/fnv.h"
 #include "worker/model/compiled_model.h"
 #include "worker/sim/simulator.h"
 
@@ -29,11 +30,7 @@ struct Case {
   int stride = 1;  // every stride-th grid point (the slow methods)
 };
 
-uint64_t Fnv(uint64_t h, const void* p, size_t n) {
-  const auto* b = static_cast<const unsigned char*>(p);
-  for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-  return h;
-}
+uint64_t Fnv(uint64_t h, const void* p, size_t n) { return perch::Fnv1a64(h, p, n); }
 
 }  // namespace
 

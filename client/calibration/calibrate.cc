@@ -29,6 +29,7 @@
 #include "client/sweep/sweep_loader.h"
 #include "client/trials/trials.h"
 #include "common/config/yaml_proto.h"
+#include "common/util/fnv.h"
 #include "common/util/format.h"
 #include "worker/model/effects.h"
 #include "worker/model/paper_parameters.h"
@@ -303,6 +304,13 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
 
   json out;
   out["measured"] = o.measured;
+  {
+    // The trials file's identity, so `perch calibrate --out` knows an earlier calibration
+    // of the same trials wherever it was run from (calibration_commands.cc).
+    std::ifstream f(o.measured, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    out["measured_fnv1a64"] = Hex64(Fnv1a64(bytes));
+  }
   out["trials"] = n_trials;
   out["conditions"] = d.conditions.size();
   out["configurations"] = d.configurations;

@@ -13,6 +13,7 @@
 #include "client/calibration/report.h"
 #include "client/calibration/synth.h"
 #include "client/cli/service_commands.h"
+#include "common/util/fnv.h"
 #include "perch/v1/effects.pb.h"
 #include "perch/v1/options.pb.h"
 
@@ -179,6 +180,12 @@ Status CheckCalibrationDirectory(const std::string& dir, const std::string& meas
     const std::string was =
         earlier["measured"].is_string() ? earlier["measured"].get<std::string>() : "";
     if (fs::equivalent(was, measured, ec)) return Status::Ok();
+    if (earlier.contains("measured_fnv1a64") && earlier["measured_fnv1a64"].is_string()) {
+      std::ifstream f(measured, std::ios::binary);
+      std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+      if (f && earlier["measured_fnv1a64"].get<std::string>() == Hex64(Fnv1a64(bytes)))
+        return Status::Ok();  // the same trials, named from another directory
+    }
     holds = "the calibration of another trials file ('" + was + "')";
   } else {
     std::string list;

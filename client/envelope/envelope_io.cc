@@ -15,6 +15,7 @@
 #include "build_info.h"
 #include "client/envelope/adaptive_envelope.h"
 #include "common/util/atomic_file.h"
+#include "common/util/fnv.h"
 
 namespace perch::envelope {
 namespace {
@@ -50,7 +51,7 @@ Status WriteFile(const std::string& path, const std::string& text) {
 }  // namespace
 
 std::string ModelHash(const perch::v1::SweepSpec& resolved) {
-  uint64_t h = 1469598103934665603ull;
+  uint64_t h = kFnv1a64Offset;
   for (const auto& cfg : resolved.configurations()) {
     std::string bytes;
     {
@@ -59,14 +60,9 @@ std::string ModelHash(const perch::v1::SweepSpec& resolved) {
       cos.SetSerializationDeterministic(true);
       cfg.resolved_model().SerializeToCodedStream(&cos);
     }
-    for (unsigned char ch : cfg.name() + '\0' + bytes) {
-      h ^= ch;
-      h *= 1099511628211ull;
-    }
+    h = Fnv1a64(cfg.name() + '\0' + bytes, h);
   }
-  char buf[20];
-  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h));
-  return buf;
+  return Hex64(h);
 }
 
 Provenance MakeProvenance(const perch::v1::SweepSpec& resolved, bool complete) {

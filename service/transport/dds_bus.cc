@@ -13,6 +13,7 @@
 #include <sstream>
 #include <thread>
 
+#include "common/util/fnv.h"
 #include "perch_frame.h"
 #include "service/transport/bus.h"
 #include "service_default_config.h"
@@ -396,13 +397,6 @@ uint64_t RandomId() {
   return (a ^ (t * 0x9e3779b97f4a7c15ull)) | 1;  // never 0
 }
 
-uint64_t HashKey(std::string_view s) {
-  uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : s) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
+uint64_t HashKey(std::string_view s) { return Fnv1a64(s); }
 
 }  // namespace perch::service

@@ -106,7 +106,7 @@ sys.exit(0 if t < p else 1)" && ok "--score-only: the generating model's devianc
 # (exit 2, nothing touched) unless --force.
 "$perch" calibrate --measured "$tmp/trials.csv" --score-only --out "$tmp/p" --samples 48 --quiet >/dev/null 2>&1 \
   && ok "--out: an earlier calibration of the same trials is replaced" || fail "re-run into its own --out refused"
-cp "$tmp/trials.csv" "$tmp/other-trials.csv"
+head -n -1 "$tmp/trials.csv" >"$tmp/other-trials.csv"  # another campaign: one trial fewer
 "$perch" calibrate --measured "$tmp/other-trials.csv" --score-only --out "$tmp/p" --samples 48 --quiet >"$tmp/o.out" 2>"$tmp/o.err"
 rc=$?
 [ "$rc" = 2 ] && grep -q "already holds the calibration of another trials file" "$tmp/o.err" && grep -q -- "--force" "$tmp/o.err" \
