@@ -10,14 +10,16 @@ from .envelopes import Envelope, load_sweep
 class Client:
     """A client of a running ``perch-coordinator``.
 
-    It talks to the coordinator over **Cyclone DDS**, exactly as ``perch submit``,
-    ``perch status``, ``perch envelope ID``, ``perch cancel`` and ``perch workers`` do
-    (the same C++ client, ``service/client``; PROTOCOL.md), not over HTTP: the
-    coordinator's REST API is not on this branch yet. When it lands, ``Client(url)`` is
-    meant to take its URL; today the first argument must be None.
+    Without ``url`` it talks to the coordinator over **Cyclone DDS**, exactly as ``perch
+    submit``, ``perch status``, ``perch envelope ID``, ``perch cancel`` and ``perch
+    workers`` do (the same C++ client, ``service/client``; PROTOCOL.md). With ``url``
+    (``perch.Client("http://127.0.0.1:8080", token_file="perch.sqlite.api-token")``) it
+    returns a :class:`perch.rest_client.RestClient` over the coordinator's REST API
+    (service/api/API.md): the same methods, plus ``events()``, the live change feed.
 
     Args:
-        url: reserved for the REST API; must be None.
+        url: the REST API's base URL, or None for DDS.
+        token, token_file: the API's bearer token (REST only; needed to submit and cancel).
         domain: DDS domain id (default ``$PERCH_DDS_DOMAIN`` or 0).
         dds_config: Cyclone DDS configuration XML file (default ``$PERCH_DDS_CONFIG`` or
             the loopback-only ``deploy/cyclonedds/loopback.xml``).
@@ -27,11 +29,16 @@ class Client:
         perch.PerchError: no coordinator answered on the domain within ``timeout``.
     """
 
-    def __init__(self, url=None, domain=None, dds_config=None, timeout=15):
+    def __new__(cls, url=None, *args, **kwargs):
         if url is not None:
-            raise NotImplementedError(
-                "perch.Client(url): the coordinator's REST API is not available in this "
-                "build; give domain= / dds_config= to use the DDS client")
+            from .rest_client import RestClient
+
+            return RestClient(url, **{k: v for k, v in kwargs.items()
+                                      if k in ("token", "token_file", "timeout")})
+        return super().__new__(cls)
+
+    def __init__(self, url=None, domain=None, dds_config=None, timeout=15, token=None,
+                 token_file=None):
         self.domain = domain
         self._client = _perch.ServiceClient(
             "" if dds_config is None else os.fspath(dds_config),

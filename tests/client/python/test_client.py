@@ -64,5 +64,75 @@ def test_client_errors_carry_the_cli_messages(cluster, tmp_path):
         client.submit(bad)
     r = cli("submit", bad, "--domain", cluster.domain, check=False)
     assert r.returncode == 2 and r.stderr.strip() == f"perch submit: {e.value}"
-    with pytest.raises(NotImplementedError):
-        perch.Client("http://127.0.0.1:8080")
+
+
+@pytest.fixture
+def api_cluster():
+    c = harness.Cluster("python-rest", domain=51)
+    try:
+        yield c
+    finally:
+        c.stop_all()
+
+
+def test_rest_client_submits_follows_events_and_fetches_the_envelope(api_cluster, tmp_path):
+    """perch.Client(url) over the coordinator's REST API (service/api/API.md): the same
+    envelope as `perch run`, the live change feed ends with every cell at its final count,
+    writes need the token and bad input carries the coordinator's message."""
+    from api_client import wait_api
+
+    port = 20000 + api_cluster.domain
+    api_cluster.start_coordinator(args=["--api-port", str(port)])
+    wait_api(port)
+    api_cluster.start_worker("w1", threads=2)
+    api_cluster.wait_workers(1)
+    url = f"http://127.0.0.1:{port}"
+    sweep = tmp_path / "s.yaml"
+    # Self-contained (the API refuses `extends`: it would read the coordinator's files).
+    sweep.write_text("name: rest\nseed: 7\nsamples_per_cell: 30\nconfigurations: [vertical]\n"
+                     "normal_velocity: {min: 0.4, max: 3.2, count: 8}\n"
+                     "tangential_velocity: {min: 0.0, max: 1.0, count: 3}\n"
+                     "scatter: {normal_velocity: 0.05, tangential_velocity: 0.05, pitch: 2.0}\n")
+    # Without the token: refused before anything is sent, nothing stored.
+    anonymous = perch.Client(url)
+    assert "RestClient" in type(anonymous).__name__ and "REST API" in repr(anonymous)
+    with pytest.raises(perch.InputError, match="token"):
+        anonymous.submit(sweep)
+    with pytest.raises(perch.InputError, match="HTTP 401"):
+        perch.Client(url, token="0" * 64).submit(sweep)
+    assert anonymous.status().empty
+    client = perch.Client(url, token_file=api_cluster.db + ".api-token")
+    assert list(client.workers()["name"]) == ["w1"]
+    sweep_id = client.submit(sweep)
+    # The live feed: cells as they change, then `end`; the last value of every cell is the
+    # final envelope's.
+    last = {}
+    kinds = []
+    for event, ident, data in client.events(sweep_id):
+        kinds.append(event)
+        if event == "cells":
+            assert ident is not None
+            for c in data["cells"]:
+                last[c["cell"]] = c["n"]
+    assert kinds[-1] == "end" and "cells" in kinds
+    env = client.envelope(sweep_id)
+    cli("run", sweep, "--out", tmp_path / "cli", "--quiet")
+    expected = pd.read_csv(tmp_path / "cli" / "envelope.csv")
+    pd.testing.assert_frame_equal(env.cells, expected, check_exact=True)
+    assert len(last) == len(expected) and set(last.values()) == {30}
+    status = client.status(sweep_id)
+    assert status["state"] == "complete"
+    assert status["trajectories_done"] == status["trajectories_total"] == 30 * len(expected)
+    assert sweep_id in list(client.status()["sweep_id"])
+    assert client.wait(sweep_id).csv_text() == env.csv_text()
+    # A bad sweep: the CLI's message, checked here before anything is sent.
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nsamples_per_cell: -3\n")
+    with pytest.raises(perch.InputError) as e:
+        client.submit(bad)
+    r = cli("submit", bad, "--domain", api_cluster.domain, check=False)
+    assert r.returncode == 2 and r.stderr.strip() == f"perch submit: {e.value}"
+    # An unknown sweep: the API's 404 message.
+    with pytest.raises(perch.InputError, match="HTTP 404"):
+        client.status("no-such-sweep")
+    assert len(client.status()) == 1  # nothing else was stored
