@@ -40,8 +40,8 @@ std::string DesignYaml(const Design& design, const std::vector<std::string>& hea
 /// Merges `overlay` (YAML of perch.v1.Model; `source` names it in errors) into every
 /// configuration's resolved model of `resolved`, re-centres the uncertainty entries on
 /// parameters the overlay sets or changes (a gripper preset changes the truss stroke...; the
-/// first configuration's value is the centre), and checks the result (ranges, CheckSweep). Errors name
-/// the overlay's file and line.
+/// first configuration's value is the centre), and checks the result (ranges, CheckSweep). Errors
+/// name the overlay's file and line.
 StatusOr<perch::v1::SweepSpec> ApplyModelOverlay(const perch::v1::SweepSpec& resolved,
                                                  const YAML::Node& overlay,
                                                  const std::string& source);

@@ -12,6 +12,7 @@ import urllib.error
 import urllib.parse
 import urllib.request
 
+from .client import Client
 from .envelopes import _sweep_source, load_sweep, read_envelope
 from .errors import InputError, PerchError
 
@@ -120,27 +121,9 @@ class RestClient:
 
         return pd.DataFrame(self._json("GET", "/api/v1/workers")["workers"])
 
-    def watch(self, sweep_id, interval=0.5):
-        """A generator of the sweep's status every ``interval`` s while it runs; the last
-        one is its final state."""
-        while True:
-            s = self.status(sweep_id)
-            yield s
-            if s["state"] != "running":
-                return
-            time.sleep(interval)
-
-    def wait(self, sweep_id, interval=0.5):
-        """Waits until the sweep ends and returns its envelope.
-
-        Raises:
-            perch.PerchError: the sweep was cancelled or failed.
-        """
-        for s in self.watch(sweep_id, interval):
-            last = s
-        if last["state"] != "complete":
-            raise PerchError(f"sweep {sweep_id} ended {last['state']} {last['error']}".strip())
-        return self.envelope(sweep_id)
+    # The DDS client's: they only call status() and envelope().
+    watch = Client.watch
+    wait = Client.wait
 
     # --- live updates --------------------------------------------------------------------
     def events(self, sweep_id, last_event_id=None):
