@@ -345,6 +345,30 @@ Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
   return WriteFile(path, j.dump(1) + "\n");
 }
 
+namespace {
+
+// One cell of envelope.json ("cells" and the adaptive section's "refined" alike): its
+// coordinates, counts and mean figures, with the intervals recomputed (ComputeStats).
+CellStats ReadCellJson(const nlohmann::json& c) {
+  CellStats s;
+  s.panel = c.at("panel").get<int>();
+  s.vn_index = c.at("vn_index").get<int>();
+  s.vt_index = c.at("vt_index").get<int>();
+  s.normal_velocity = c.at("normal_velocity").get<double>();
+  s.tangential_velocity = c.at("tangential_velocity").get<double>();
+  s.n = c.at("n").get<uint32_t>();
+  for (sim::Outcome o : sim::kAllOutcomes) {
+    s.counts[sim::OutcomeIndex(o)] = c.at("counts").at(std::string(sim::OutcomeName(o)));
+  }
+  s.mean_peak_rebound_force = JsonNum(c.at("mean_peak_rebound_force_n"));
+  s.mean_limit_margin = JsonNum(c.at("mean_limit_margin"));
+  s.mean_latch_time = JsonNum(c.at("mean_latch_time_s"));
+  ComputeStats(&s);
+  return s;
+}
+
+}  // namespace
+
 StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov,
                                     perch::v1::SweepSpec* spec) {
   std::ifstream in(path);
@@ -392,20 +416,7 @@ StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov,
       env.budget = a.at("budget").get<uint64_t>();
       env.depth = a.at("depth").get<uint32_t>();
       for (const auto& c : a.at("refined")) {
-        CellStats s;
-        s.panel = c.at("panel").get<int>();
-        s.vn_index = c.at("vn_index").get<int>();
-        s.vt_index = c.at("vt_index").get<int>();
-        s.normal_velocity = c.at("normal_velocity").get<double>();
-        s.tangential_velocity = c.at("tangential_velocity").get<double>();
-        s.n = c.at("n").get<uint32_t>();
-        for (sim::Outcome o : sim::kAllOutcomes) {
-          s.counts[sim::OutcomeIndex(o)] = c.at("counts").at(std::string(sim::OutcomeName(o)));
-        }
-        s.mean_peak_rebound_force = JsonNum(c.at("mean_peak_rebound_force_n"));
-        s.mean_limit_margin = JsonNum(c.at("mean_limit_margin"));
-        s.mean_latch_time = JsonNum(c.at("mean_latch_time_s"));
-        ComputeStats(&s);
+        CellStats s = ReadCellJson(c);
         ReadAdaptiveCell(c, &s);
         env.refined.push_back(std::move(s));
       }
@@ -421,20 +432,7 @@ StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov,
       env.panels.push_back(std::move(panel));
     }
     for (const auto& c : j.at("cells")) {
-      CellStats s;
-      s.panel = c.at("panel").get<int>();
-      s.vn_index = c.at("vn_index").get<int>();
-      s.vt_index = c.at("vt_index").get<int>();
-      s.normal_velocity = c.at("normal_velocity").get<double>();
-      s.tangential_velocity = c.at("tangential_velocity").get<double>();
-      s.n = c.at("n").get<uint32_t>();
-      for (sim::Outcome o : sim::kAllOutcomes) {
-        s.counts[sim::OutcomeIndex(o)] = c.at("counts").at(std::string(sim::OutcomeName(o)));
-      }
-      s.mean_peak_rebound_force = JsonNum(c.at("mean_peak_rebound_force_n"));
-      s.mean_limit_margin = JsonNum(c.at("mean_limit_margin"));
-      s.mean_latch_time = JsonNum(c.at("mean_latch_time_s"));
-      ComputeStats(&s);
+      CellStats s = ReadCellJson(c);
       if (c.contains("interval")) ReadAdaptiveCell(c, &s);
       if (s.panel < 0 || s.panel >= static_cast<int>(env.panels.size())) {
         return Status::Corruption(path + ": a cell refers to a missing panel");
