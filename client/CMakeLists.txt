@@ -55,6 +55,7 @@ add_library(perch_cli_lib STATIC
   cli/params_command.cc
   cli/progress.cc
   cli/run_command.cc
+  cli/resume_check.cc
   cli/run_state.cc
   cli/samples_csv.cc
   cli/serve_command.cc
@@ -79,10 +80,12 @@ add_library(perch_optimize STATIC
   optimize/evaluator.cc
   optimize/optimize.cc
   optimize/optimize_command.cc
+  optimize/pareto.cc
   optimize/plots.cc
   optimize/search.cc
   optimize/sensitivity.cc
   optimize/spec_loader.cc
+  optimize/study_state.cc
 )
 target_include_directories(perch_optimize PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_optimize PUBLIC perch_cli_lib perch_runner perch_envelope

@@ -12,6 +12,7 @@
 
 #include "client/cli/model_loading.h"
 #include "client/cli/progress.h"
+#include "client/cli/resume_check.h"
 #include "client/cli/run_state.h"
 #include "client/cli/samples_csv.h"
 #include "client/envelope/adaptive_envelope.h"
@@ -277,6 +278,58 @@ int Execute(const RunOptions& o, const std::string& out_dir, RunState state) {
   return result.complete ? 0 : 130;
 }
 
+// The sweep the command line describes: the sweep file with --set, and --model's design
+// on its models (its uncertainty re-centred on the parameters it sets; --set still has the
+// last word).
+StatusOr<perch::v1::SweepSpec> ResolveGivenSweep(const RunOptions& o) {
+  StatusOr<perch::v1::SweepSpec> spec = LoadSweep(o.sweep_file, o.sets);
+  if (!spec.ok() || o.model_file.empty()) return spec;
+  spec = optimize::ApplyModelOverlayFile(*spec, o.model_file);
+  if (!spec.ok()) return spec;
+  for (auto& cfg : *spec->mutable_configurations()) {
+    for (const std::string& set : o.sets) {
+      PERCH_RETURN_IF_ERROR(
+          config::ApplyOverride(set, cfg.mutable_resolved_model(), ModelMergeOptions()));
+    }
+  }
+  return spec;
+}
+
+// `perch run [SWEEP] --resume DIR [--set ...]`: a sweep file or --set values given again
+// must describe the run interrupted in DIR; otherwise the resume is refused, naming what
+// differs, before anything is written.
+Status CheckResumeMatches(const RunOptions& o, const perch::v1::SweepSpec& interrupted) {
+  if (o.sweep_file.empty() && o.sets.empty()) return Status::Ok();
+  perch::v1::SweepSpec given = interrupted;
+  std::string what;
+  if (!o.sweep_file.empty()) {
+    StatusOr<perch::v1::SweepSpec> spec = ResolveGivenSweep(o);
+    if (!spec.ok()) return spec.status();
+    given = std::move(*spec);
+    what = "the sweep file " + o.sweep_file;
+  } else {
+    for (auto& cfg : *given.mutable_configurations()) {
+      for (const std::string& set : o.sets) {
+        PERCH_RETURN_IF_ERROR(
+            config::ApplyOverride(set, cfg.mutable_resolved_model(), ModelMergeOptions()));
+      }
+    }
+    what = "the interrupted sweep";
+  }
+  for (const std::string& set : o.sets) what += " with --set " + set;
+  if (!o.model_file.empty()) what += " and --model " + o.model_file;
+  const std::string diff = DescribeSweepDifferences(interrupted, given);
+  if (diff.empty()) return Status::Ok();
+  return Status::InvalidArgument(
+      "--resume " + o.resume_dir + ": " + what +
+      " is not the sweep interrupted there, so it cannot be continued; nothing was written. "
+      "What differs:" +
+      diff +
+      "
+Resume with that run's own sweep and settings (`perch run --resume " + o.resume_dir +
+      "`, --threads may differ), or run the new sweep with --out NEW_DIR");
+}
+
 int RunSweep(const RunOptions& o) {
   if (o.threads < 0) return Fail(2, Status::InvalidArgument("--threads must be >= 1"));
   if (!(o.checkpoint_interval_s > 0)) {
@@ -288,12 +341,16 @@ int RunSweep(const RunOptions& o) {
                  "release; use --samples-csv (it writes samples.csv, one row per trajectory)\n");
   }
   if (!o.resume_dir.empty()) {
-    if (!o.sweep_file.empty() || !o.out_dir.empty() || !o.sets.empty() ||
-        !o.measured_file.empty() || !o.model_file.empty() || o.samples_csv ||
-        o.samples_deprecated || o.force) {
+    if (!o.out_dir.empty() || !o.measured_file.empty() || o.samples_csv || o.samples_deprecated ||
+        o.force) {
       return Fail(2, Status::InvalidArgument(
                          "--resume DIR continues an interrupted run with its own sweep and "
-                         "settings: give only --threads or --quiet beside it"));
+                         "settings: give only --threads or --quiet beside it (or the sweep "
+                         "file and --set/--model values of that run again)"));
+    }
+    if (!o.model_file.empty() && o.sweep_file.empty()) {
+      return Fail(2, Status::InvalidArgument(
+                         "--resume DIR --model FILE: give the sweep file too (or neither)"));
     }
     if (o.adaptive) {
       return Fail(2, Status::InvalidArgument(
@@ -318,6 +375,7 @@ int RunSweep(const RunOptions& o) {
       }
       return Fail(2, state.status());
     }
+    if (Status st = CheckResumeMatches(o, state->spec); !st.ok()) return Fail(2, st);
     return Execute(o, o.resume_dir, std::move(*state));
   }
   if (o.sweep_file.empty() || o.out_dir.empty()) {
@@ -327,23 +385,8 @@ int RunSweep(const RunOptions& o) {
   }
   // Everything that can be wrong with the input is checked before any work starts.
   RunState state;
-  StatusOr<perch::v1::SweepSpec> spec = LoadSweep(o.sweep_file, o.sets);
+  StatusOr<perch::v1::SweepSpec> spec = ResolveGivenSweep(o);
   if (!spec.ok()) return Fail(2, spec.status());
-  if (!o.model_file.empty()) {
-    // A design (e.g. perch optimize's design.yaml) on the sweep's models, its uncertainty
-    // re-centred on the parameters it sets; --set still has the last word.
-    spec = optimize::ApplyModelOverlayFile(*spec, o.model_file);
-    if (!spec.ok()) return Fail(2, spec.status());
-    for (auto& cfg : *spec->mutable_configurations()) {
-      for (const std::string& set : o.sets) {
-        if (Status st =
-                config::ApplyOverride(set, cfg.mutable_resolved_model(), ModelMergeOptions());
-            !st.ok()) {
-          return Fail(2, st);
-        }
-      }
-    }
-  }
   state.spec = std::move(*spec);
   if (o.adaptive && !state.spec.has_adaptive()) state.spec.mutable_adaptive();
   if (state.spec.has_adaptive() && (o.samples_csv || o.samples_deprecated)) {

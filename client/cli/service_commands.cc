@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -325,31 +326,68 @@ Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
 
 std::string SubmitterName() { return UserName(); }
 
+StatusOr<ServiceBatch> RunManyOnService(const ServiceFlags& flags,
+                                        const std::vector<perch::v1::SweepSpec>& resolved,
+                                        const std::atomic<bool>* stop, const char* command) {
+  ServiceBatch batch;
+  batch.cells.resize(resolved.size());
+  if (resolved.empty()) return batch;
+  auto client = Connect(flags, command);
+  if (!client.ok()) return client.status();
+  // Every sweep is submitted before any is waited for: the coordinator hands their jobs to
+  // every worker at once.
+  std::vector<std::string> ids;
+  for (const perch::v1::SweepSpec& spec : resolved) {
+    perch::v1::ClientRequest req;
+    *req.mutable_submit()->mutable_spec() = spec;
+    req.mutable_submit()->set_submitter(UserName());
+    auto reply = (*client)->Call(req);
+    if (!reply.ok()) return reply.status().WithContext("submit");
+    ids.push_back(reply->sweep_id());
+  }
+  std::vector<bool> done(ids.size(), false);
+  size_t left = ids.size();
+  while (left > 0) {
+    if (stop && stop->load()) {
+      // Interrupted: what is still running is cancelled (its results so far are kept there).
+      for (size_t k = 0; k < ids.size(); ++k) {
+        if (done[k]) continue;
+        perch::v1::ClientRequest cancel;
+        cancel.mutable_cancel()->set_sweep_id(ids[k]);
+        (void)(*client)->Call(cancel);
+      }
+      batch.interrupted = true;
+      return batch;
+    }
+    bool progressed = false;
+    for (size_t k = 0; k < ids.size(); ++k) {
+      if (done[k]) continue;
+      perch::v1::ClientRequest st;
+      st.mutable_status()->set_sweep_id(ids[k]);
+      auto r = (*client)->Call(st);
+      if (!r.ok()) return r.status().WithContext("status of " + ids[k]);
+      const std::string& state = r->sweeps(0).state();
+      if (state == "running") continue;
+      if (state != "complete") {
+        return Status::FailedPrecondition("sweep " + ids[k] + " ended " + state);
+      }
+      perch::v1::SweepSpec spec;
+      PERCH_RETURN_IF_ERROR(FetchCells(client->get(), ids[k], &spec, &batch.cells[k])
+                                .WithContext("envelope of " + ids[k]));
+      done[k] = true;
+      --left;
+      progressed = true;
+    }
+    if (left > 0 && !progressed) std::this_thread::sleep_for(std::chrono::milliseconds(40));
+  }
+  return batch;
+}
+
 StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& flags,
                                                           const perch::v1::SweepSpec& resolved) {
-  auto client = Connect(flags, "calibrate");
-  if (!client.ok()) return client.status();
-  perch::v1::ClientRequest req;
-  *req.mutable_submit()->mutable_spec() = resolved;
-  req.mutable_submit()->set_submitter(UserName());
-  auto reply = (*client)->Call(req);
-  if (!reply.ok()) return reply.status().WithContext("submit");
-  const std::string id = reply->sweep_id();
-  for (;;) {
-    perch::v1::ClientRequest st;
-    st.mutable_status()->set_sweep_id(id);
-    auto r = (*client)->Call(st);
-    if (!r.ok()) return r.status().WithContext("status of " + id);
-    const std::string& state = r->sweeps(0).state();
-    if (state == "complete") break;
-    if (state != "running") return Status::FailedPrecondition("sweep " + id + " ended " + state);
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  }
-  perch::v1::SweepSpec spec;
-  std::vector<runner::CellAggregate> cells;
-  PERCH_RETURN_IF_ERROR(
-      FetchCells(client->get(), id, &spec, &cells).WithContext("envelope of " + id));
-  return cells;
+  auto batch = RunManyOnService(flags, {resolved}, nullptr, "calibrate");
+  if (!batch.ok()) return batch.status();
+  return std::move(batch->cells.front());
 }
 
 int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const std::string& out,

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
@@ -46,6 +47,21 @@ void AddWorkersCommand(CLI::App& app, int* exit_code);
 /// whether the coordinator was not found, refused the sweep or the sweep did not complete.
 StatusOr<std::vector<runner::CellAggregate>> RunOnService(const ServiceFlags& flags,
                                                           const perch::v1::SweepSpec& resolved);
+
+/// The per-cell results of sweeps run together (RunManyOnService), in the order given;
+/// `interrupted`: the stop flag was raised, the sweeps still running were cancelled and
+/// their entries are empty.
+struct ServiceBatch {
+  std::vector<std::vector<runner::CellAggregate>> cells;
+  bool interrupted = false;
+};
+
+/// Submits every resolved sweep of `resolved` at once (so the coordinator keeps all its
+/// workers busy), then collects each as it completes. `stop` (may be null) is polled while
+/// waiting. `command` names the caller in connection errors ("optimize").
+StatusOr<ServiceBatch> RunManyOnService(const ServiceFlags& flags,
+                                        const std::vector<perch::v1::SweepSpec>& resolved,
+                                        const std::atomic<bool>* stop, const char* command);
 
 /// Fetches a sweep's envelope from the coordinator (partial while it runs) and, if `out`
 /// is not empty, writes the same files as `perch run` (refusing a directory that holds

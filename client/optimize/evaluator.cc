@@ -1,9 +1,12 @@
 #include "client/optimize/evaluator.h"
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "client/envelope/build_envelope.h"
 #include "client/envelope/summary.h"
@@ -42,6 +45,17 @@ perch::v1::SweepSpec FixParameters(const perch::v1::SweepSpec& s, uint64_t seed,
 
 }  // namespace
 
+std::string DeterministicBytes(const google::protobuf::Message& m) {
+  std::string out;
+  {
+    google::protobuf::io::StringOutputStream stream(&out);
+    google::protobuf::io::CodedOutputStream coded(&stream);
+    coded.SetSerializationDeterministic(true);
+    m.SerializeToCodedStream(&coded);
+  }
+  return out;
+}
+
 uint64_t DeriveSeed(uint64_t seed, uint64_t label) {
   uint64_t z = seed ^ (label * 0x9e3779b97f4a7c15ULL);
   z += 0x9e3779b97f4a7c15ULL;
@@ -56,16 +70,88 @@ StatusOr<perch::v1::SweepSpec> Evaluator::DesignSweep(const Design& design) cons
   return ApplyModelOverlay(problem_.base, overlay, "design");
 }
 
+void Evaluator::Prefetch(const std::vector<Candidate>& candidates) {
+  if (!remote_ || candidates.empty()) return;
+  recording_ = true;
+  for (const Candidate& c : candidates) (void)Evaluate(c.design, c.seed);
+  recording_ = false;
+  PrefetchSweeps({});
+}
+
+void Evaluator::PrefetchSweeps(const std::vector<perch::v1::SweepSpec>& sweeps) {
+  if (!remote_) return;
+  if (!sweeps.empty()) {
+    recording_ = true;
+    for (const auto& s : sweeps) (void)Run(s);
+    recording_ = false;
+  }
+  std::vector<perch::v1::SweepSpec> specs = std::move(recorded_);
+  std::vector<int> uses = std::move(recorded_uses_);
+  recorded_.clear();
+  recorded_uses_.clear();
+  recorded_index_.clear();
+  if (specs.empty() || !failure_.ok() || (stop_ && stop_->load())) return;
+  auto batch = remote_(specs);
+  if (!batch.ok()) {
+    failure_ = batch.status().WithContext("the service");
+    return;
+  }
+  if (batch->interrupted) return;  // the stop flag is up: every Run returns incomplete
+  for (size_t i = 0; i < specs.size(); ++i) {
+    Prefetched& p = prefetched_[DeterministicBytes(specs[i])];
+    p.cells = std::move(batch->cells[i]);
+    p.uses += uses[i];
+  }
+}
+
+std::vector<Evaluation> Evaluator::EvaluateAll(const std::vector<Candidate>& candidates) {
+  Prefetch(candidates);
+  std::vector<Evaluation> out;
+  for (const Candidate& c : candidates) {
+    out.push_back(Evaluate(c.design, c.seed));
+    if (out.back().interrupted) break;
+  }
+  return out;
+}
+
 runner::LocalRunResult Evaluator::Run(const perch::v1::SweepSpec& spec) {
   if (remote_) {
     runner::LocalRunResult r;
     if (!failure_.ok() || (stop_ && stop_->load())) return r;
-    auto cells = remote_(spec);
-    if (!cells.ok()) {
-      failure_ = cells.status().WithContext("the service");
+    const std::string key = DeterministicBytes(spec);
+    if (recording_) {
+      // Placeholder cells (one trajectory each, a success): only the sweeps asked for
+      // matter, and they do not depend on the results.
+      auto [it, added] = recorded_index_.emplace(key, recorded_.size());
+      if (added) {
+        recorded_.push_back(spec);
+        recorded_uses_.push_back(0);
+      }
+      ++recorded_uses_[it->second];
+      auto layout = runner::SweepLayout::Build(spec);
+      r.cells.assign(layout.ok() ? layout->num_cells() : 1, runner::CellAggregate{});
+      for (auto& c : r.cells) c.n = 1, c.counts[0] = 1;
+      r.complete = true;
       return r;
     }
-    r.cells = std::move(*cells);
+    std::vector<runner::CellAggregate> cells;
+    if (auto it = prefetched_.find(key); it != prefetched_.end()) {
+      if (--it->second.uses <= 0) {
+        cells = std::move(it->second.cells);
+        prefetched_.erase(it);
+      } else {
+        cells = it->second.cells;
+      }
+    } else {
+      auto batch = remote_({spec});
+      if (!batch.ok()) {
+        failure_ = batch.status().WithContext("the service");
+        return r;
+      }
+      if (batch->interrupted) return r;
+      cells = std::move(batch->cells.front());
+    }
+    r.cells = std::move(cells);
     for (const auto& c : r.cells) r.done += c.n;
     r.total = r.done;
     r.complete = true;
@@ -175,7 +261,39 @@ double Evaluator::ObjectiveValue(const Objective& o, const perch::v1::SweepSpec&
   return Quantile(values, o.robust().quantile());
 }
 
+std::string Evaluator::Key(const Design& design, uint64_t seed) {
+  std::string key = design.gripper;
+  char buf[64];
+  for (const Assignment& a : design.values) {
+    std::snprintf(buf, sizeof(buf), "=%a;", a.value);
+    key += "|" + a.parameter + buf;
+  }
+  std::snprintf(buf, sizeof(buf), "@%llu", static_cast<unsigned long long>(seed));
+  return key + buf;
+}
+
+void Evaluator::Remember(const std::map<std::string, Evaluation>& done) {
+  for (const auto& [key, e] : done) memo_[key] = Known{e, false};
+}
+
 Evaluation Evaluator::Evaluate(const Design& design, uint64_t seed) {
+  const std::string key = Key(design, seed);
+  if (auto it = memo_.find(key); it != memo_.end()) {
+    if (!recording_ && !it->second.counted) {
+      it->second.counted = true;
+      trajectories_ += it->second.e.trajectories;
+    }
+    return it->second.e;
+  }
+  Evaluation e = Compute(design, seed);
+  if (!recording_ && !e.interrupted && failure_.ok()) {
+    memo_[key] = Known{e, true};
+    if (on_evaluated_) on_evaluated_(key, e);
+  }
+  return e;
+}
+
+Evaluation Evaluator::Compute(const Design& design, uint64_t seed) {
   Evaluation e;
   auto spec = DesignSweep(design);
   if (!spec.ok()) {

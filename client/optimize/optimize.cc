@@ -13,9 +13,11 @@
 #include "client/envelope/envelope_io.h"
 #include "client/envelope/outputs.h"
 #include "client/optimize/evaluator.h"
+#include "client/optimize/pareto.h"
 #include "client/optimize/plots.h"
 #include "client/optimize/search.h"
 #include "client/optimize/sensitivity.h"
+#include "client/optimize/study_state.h"
 #include "common/util/atomic_file.h"
 #include "worker/runner/sweep.h"
 
@@ -69,6 +71,7 @@ struct Side {
 
 struct Row {
   int eval = 0;
+  // "start", "global", "local" (the search), or "pareto A|B|level K" (the front's scan)
   std::string phase;
   int choice = -1;
   std::vector<double> x;
@@ -77,6 +80,9 @@ struct Row {
   double elapsed_s = 0;              // wall time since the study started (report only)
   uint64_t trajectories_so_far = 0;  // of the whole study, this evaluation included
 };
+
+// A row of the Pareto front's scan (not a candidate for the single-objective optimum).
+bool IsScan(const Row& r) { return r.phase.rfind("pareto", 0) == 0; }
 
 struct Fresh {
   std::vector<double> values;  // per fresh seed
@@ -117,6 +123,12 @@ class Study {
   }
 
   StatusOr<OptimizeOutcome> Run();
+  /// Takes `done` (an interrupted session's evaluations) and journals every new one.
+  void Resume(const std::map<std::string, Evaluation>& done, StudyJournal* journal) {
+    ev_.Remember(done);
+    ev_.OnEvaluated(
+        [journal](const std::string& key, const Evaluation& e) { journal->Append(key, e); });
+  }
 
  private:
   bool Stopped() const { return o_.stop && o_.stop->load(); }
@@ -130,9 +142,12 @@ class Study {
   Status WriteProgress();
   Status WriteHistoryPlot();
   Status WriteParetoFront(std::string* md);
+  /// The epsilon-constraint scan of the Pareto front about the optimum `best` (pareto.h).
+  Status ScanParetoFront(const Row& best);
   Status WriteReport(const OptimizeOutcome& out);
   Status WriteJson(const OptimizeOutcome& out);
-  Fresh Rescore(const Design& d);
+  std::vector<Fresh> RescoreAll(const std::vector<Design>& designs);
+  void KeepSearchOrder(size_t first_row, const SearchResult& sr);
   int Best() const;
   Design BestDesign() const {
     const Row& r = history_[static_cast<size_t>(Best())];
@@ -157,6 +172,10 @@ class Study {
   std::string compare_text_;
   std::string verdict_;  // the fresh-draw verdict, for design.yaml's header
   double seconds_ = 0;
+  int speculative_ = 0;  // points evaluated in a batch the search then did not ask for
+  ParetoResult pareto_;
+  int pareto_choice_ = -1;
+  std::function<void(const std::string&)> say_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
@@ -164,7 +183,7 @@ int Study::Best() const {
   int best = -1;
   for (int i = 0; i < static_cast<int>(history_.size()); ++i) {
     const Row& r = history_[static_cast<size_t>(i)];
-    if (!r.e.status.ok() || !std::isfinite(r.e.objective)) continue;
+    if (!r.e.status.ok() || !std::isfinite(r.e.objective) || IsScan(r)) continue;
     if (best < 0) {
       best = i;
       continue;
@@ -195,7 +214,7 @@ Status Study::WriteProgress() {
   csv << ",feasible,trajectories,best_so_far\n";
   double best = kNaN;
   for (const Row& r : history_) {
-    if (r.feasible && !(r.e.objective <= best)) best = r.e.objective;
+    if (r.feasible && !IsScan(r) && !(r.e.objective <= best)) best = r.e.objective;
     csv << r.eval << "," << r.phase << "," << (r.choice >= 0 ? p_.choices[r.choice] : "");
     for (double v : r.x) csv << "," << Fmt(v, 17);
     csv << "," << Fmt(r.e.objective, 17);
@@ -240,6 +259,7 @@ Status Study::WriteHistoryPlot() {
   Series base{"base design", {}, {}, true, 0.5, 0.5, 0.5, false};
   double b = kNaN;
   for (const Row& r : history_) {
+    if (IsScan(r)) continue;
     Series& s = !r.feasible ? infeasible : r.phase == "local" ? polish : feasible;
     s.x.push_back(r.eval);
     s.y.push_back(r.e.objective);
@@ -260,69 +280,178 @@ Status Study::WriteParetoFront(std::string* md) {
   for (const Row& r : history_) {
     if (r.feasible && std::isfinite(r.e.second)) points.push_back(&r);
   }
+  std::vector<std::pair<double, double>> pairs;
+  for (const Row* r : points) pairs.push_back({r->e.objective, r->e.second});
   std::vector<const Row*> front;
-  for (const Row* a : points) {
-    bool dominated = false;
-    for (const Row* b : points) {
-      if (b->e.objective >= a->e.objective && b->e.second >= a->e.second &&
-          (b->e.objective > a->e.objective || b->e.second > a->e.second)) {
-        dominated = true;
-        break;
-      }
+  for (size_t i : NonDominated(pairs)) front.push_back(points[i]);
+  auto scan_optimum = [&](const Row* r) -> std::string {
+    for (const ParetoPoint& p : pareto_.optima) {
+      if (p.x == r->x && r->choice == pareto_choice_) return p.search;
     }
-    if (!dominated) front.push_back(a);
-  }
-  std::sort(front.begin(), front.end(),
-            [](const Row* a, const Row* b) { return a->e.objective < b->e.objective; });
+    return "";
+  };
   std::ostringstream csv;
-  csv << "evaluation,gripper";
+  csv << "evaluation,found_by,scan_optimum,gripper";
   for (const std::string& n : p_.names) csv << "," << n;
   csv << ",objective,second_objective\n";
   for (const Row* r : front) {
-    csv << r->eval << "," << (r->choice >= 0 ? p_.choices[r->choice] : "");
+    csv << r->eval << "," << r->phase << "," << scan_optimum(r) << ","
+        << (r->choice >= 0 ? p_.choices[r->choice] : "");
     for (double v : r->x) csv << "," << Fmt(v, 17);
     csv << "," << Fmt(r->e.objective, 17) << "," << Fmt(r->e.second, 17) << "\n";
   }
   PERCH_RETURN_IF_ERROR(WriteFileAtomically(o_.out_dir + "/pareto.csv", csv.str()));
   Chart chart;
-  chart.title = p_.spec.name() + ": Pareto front of the evaluated designs";
+  chart.title = p_.spec.name() + ": Pareto front (epsilon-constraint scan)";
   chart.x_label = ObjectiveName(p_.spec.objective());
   chart.y_label = ObjectiveName(p_.spec.second_objective());
-  Series all{"feasible designs", {}, {}, false, 0.6, 0.6, 0.6, true};
+  Series all{"feasible designs evaluated", {}, {}, false, 0.6, 0.6, 0.6, true};
   for (const Row* r : points) all.x.push_back(r->e.objective), all.y.push_back(r->e.second);
   Series line{"Pareto front", {}, {}, true, 0.8, 0.1, 0.1, false};
   for (const Row* r : front) line.x.push_back(r->e.objective), line.y.push_back(r->e.second);
+  Series optima{"scan optima (A, levels, B)", {}, {}, false, 0.1, 0.35, 0.8, false};
+  for (const ParetoPoint& p : pareto_.optima)
+    optima.x.push_back(p.first), optima.y.push_back(p.second);
   Series base{"base design", {base_eval_.objective}, {base_eval_.second}, false, 0, 0, 0, false};
-  chart.series = {all, line, base};
+  chart.series = {all, line, optima, base};
   PERCH_RETURN_IF_ERROR(WriteChart(chart, o_.out_dir + "/pareto.svg", o_.out_dir + "/pareto.png"));
+  int scan_rows = 0;
+  for (const Row& r : history_) scan_rows += IsScan(r) ? 1 : 0;
   *md += "\n## Pareto front\n\n" + std::to_string(front.size()) + " non-dominated designs of the " +
          std::to_string(points.size()) +
-         " feasible ones evaluated (both objectives on the search's draws; the front of the "
-         "points the search visited, not a separate multi-objective search): `pareto.csv`.\n\n"
-         "![Pareto front](pareto.png)\n";
+         " feasible ones evaluated (both objectives on the search's draws), from an "
+         "epsilon-constraint scan of its own (" +
+         std::to_string(scan_rows) +
+         " evaluations): the first objective's optimum A, a search for the second's (B), and " +
+         std::to_string(p_.spec.budget().pareto_levels()) +
+         " COBYLA searches for the first objective with the second held above thresholds "
+         "evenly between A's and B's (client/optimize/pareto.h). `pareto.csv` lists the front "
+         "(found_by: the search that evaluated the design; scan_optimum: the scan's optimum "
+         "it is).\n\n| scan search | threshold on the second | first objective | second "
+         "objective |\n|---|---|---|---|\n";
+  for (const ParetoPoint& p : pareto_.optima) {
+    *md += "| " + p.search + " | " + Fmt(p.epsilon, 4) + " | " + Fmt(p.first, 4) + " | " +
+           Fmt(p.second, 4) + " |\n";
+  }
+  *md += "\n![Pareto front](pareto.png)\n";
   return Status::Ok();
 }
 
-Fresh Study::Rescore(const Design& d) {
-  Fresh f;
+Status Study::ScanParetoFront(const Row& best) {
+  ParetoOptions po;
+  po.lower = p_.lower;
+  po.upper = p_.upper;
+  po.num_constraints = static_cast<int>(sides_.size());
+  po.first_optimum = best.x;
+  po.levels = p_.spec.budget().pareto_levels();
+  po.evaluations = p_.spec.budget().pareto_evaluations();
+  po.seed = DeriveSeed(seed_, 0x70617265746fULL);  // "pareto"
+  pareto_choice_ = best.choice;
+  auto bi = [&](const Evaluation& e) {
+    BiValue v;
+    const bool ok = e.status.ok();
+    v.first = ok && std::isfinite(e.objective) ? e.objective : -1e300;
+    v.second = ok && std::isfinite(e.second) ? e.second : -1e300;
+    for (const Side& s : sides_) v.constraints.push_back(ok ? s.Value(e) : 1e6);
+    return v;
+  };
+  for (const Row& r : history_) {
+    if (r.choice == best.choice) po.known.push_back({r.x, bi(r.e)});
+  }
+  std::vector<Row> batch_rows;
+  size_t batch_next = 0;
+  BiObjective f = [&](const std::vector<PendingPoint>& points) {
+    std::vector<Candidate> candidates;
+    for (const PendingPoint& pt : points) candidates.push_back({p_.At(pt.x, best.choice), seed_});
+    const std::vector<Evaluation> evals = ev_.EvaluateAll(candidates);
+    std::vector<BiValue> values;
+    batch_rows.clear();
+    batch_next = 0;
+    for (size_t i = 0; i < evals.size(); ++i) {
+      if (evals[i].interrupted || !ev_.failure().ok()) {
+        BiValue stop;
+        stop.stop = true;
+        values.push_back(stop);
+        break;
+      }
+      values.push_back(bi(evals[i]));
+      Row r;
+      r.choice = best.choice;
+      r.x = points[i].x;
+      r.e = evals[i];
+      r.feasible = Feasible(evals[i]);
+      batch_rows.push_back(r);
+    }
+    return values;
+  };
+  po.on_record = [&](const std::string& search, const PendingPoint&, const BiValue&) {
+    Row row = batch_rows[batch_next++];
+    row.phase = "pareto " + search;
+    row.eval = static_cast<int>(history_.size()) + 1;
+    row.elapsed_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    row.trajectories_so_far = ev_.trajectories();
+    history_.push_back(row);
+    if (Status st = WriteProgress(); !st.ok()) say_("warning: " + st.message());
+  };
+  pareto_ = ParetoScan(f, po);
+  return Status::Ok();
+}
+
+std::vector<Fresh> Study::RescoreAll(const std::vector<Design>& designs) {
   const int n = p_.spec.budget().fresh_seeds();
-  double fig_sum[6] = {0, 0, 0, 0, 0, 0};
-  int fig_n[6] = {0, 0, 0, 0, 0, 0};
-  for (int b = 0; b < n && !Stopped(); ++b) {
-    const Evaluation e = ev_.Evaluate(d, DeriveSeed(seed_, kFreshLabel + static_cast<uint64_t>(b)));
-    if (e.interrupted) break;
-    f.values.push_back(e.objective);
-    for (int k = 1; k <= 5; ++k) {
-      if (std::isfinite(e.figures[k])) fig_sum[k] += e.figures[k], ++fig_n[k];
+  // Every design's fresh replicates at once (on the service: one batch).
+  std::vector<Candidate> all;
+  for (const Design& d : designs) {
+    for (int b = 0; b < n; ++b) {
+      all.push_back({d, DeriveSeed(seed_, kFreshLabel + static_cast<uint64_t>(b))});
     }
   }
-  if (!f.values.empty()) {
-    double s = 0;
-    for (double v : f.values) s += v;
-    f.mean = s / static_cast<double>(f.values.size());
+  ev_.Prefetch(all);
+  std::vector<Fresh> out;
+  for (const Design& d : designs) {
+    Fresh f;
+    double fig_sum[6] = {0, 0, 0, 0, 0, 0};
+    int fig_n[6] = {0, 0, 0, 0, 0, 0};
+    for (int b = 0; b < n && !Stopped(); ++b) {
+      const Evaluation e =
+          ev_.Evaluate(d, DeriveSeed(seed_, kFreshLabel + static_cast<uint64_t>(b)));
+      if (e.interrupted) break;
+      f.values.push_back(e.objective);
+      for (int k = 1; k <= 5; ++k) {
+        if (std::isfinite(e.figures[k])) fig_sum[k] += e.figures[k], ++fig_n[k];
+      }
+    }
+    if (!f.values.empty()) {
+      double s = 0;
+      for (double v : f.values) s += v;
+      f.mean = s / static_cast<double>(f.values.size());
+    }
+    for (int k = 1; k <= 5; ++k) f.figures_mean[k] = fig_n[k] ? fig_sum[k] / fig_n[k] : kNaN;
+    out.push_back(std::move(f));
   }
-  for (int k = 1; k <= 5; ++k) f.figures_mean[k] = fig_n[k] ? fig_sum[k] / fig_n[k] : kNaN;
-  return f;
+  return out;
+}
+
+// The rows of one search in the order of its history (the batches' points are that order
+// already; a point evaluated but then not asked for is dropped, with a note).
+void Study::KeepSearchOrder(size_t first_row, const SearchResult& sr) {
+  std::vector<Row> rows(history_.begin() + static_cast<long>(first_row), history_.end());
+  std::vector<Row> ordered;
+  for (const SearchRecord& rec : sr.history) {
+    for (const Row& r : rows) {
+      if (r.x == rec.x) {
+        ordered.push_back(r);
+        break;
+      }
+    }
+  }
+  speculative_ += static_cast<int>(rows.size() - ordered.size());
+  history_.resize(first_row);
+  for (Row& r : ordered) {
+    r.eval = static_cast<int>(history_.size()) + 1;
+    history_.push_back(std::move(r));
+  }
 }
 
 Status Study::WriteJson(const OptimizeOutcome& out) {
@@ -516,6 +645,7 @@ StatusOr<OptimizeOutcome> Study::Run() {
   auto say = [&](const std::string& text) {
     if (!o_.quiet) std::fprintf(stderr, "perch optimize: %s\n", text.c_str());
   };
+  say_ = say;
   auto finish = [&](bool interrupted) -> StatusOr<OptimizeOutcome> {
     out.interrupted = interrupted;
     if (!ev_.failure().ok()) {
@@ -534,14 +664,22 @@ StatusOr<OptimizeOutcome> Study::Run() {
     PERCH_RETURN_IF_ERROR(WriteReport(out));
     return out;
   };
-  base_eval_ = ev_.Evaluate(p_.BaseDesign(), seed_);
-  if (!base_eval_.status.ok()) return base_eval_.status.WithContext("the base design");
-  if (base_eval_.interrupted) return finish(true);
-  say("base design: objective " + Fmt(base_eval_.objective, 5));
-  for (const NamedDesign& r : p_.references) {
-    reference_evals_.push_back(ev_.Evaluate(r.design, seed_));
-    if (reference_evals_.back().interrupted) return finish(true);
-    say("reference " + r.name + ": objective " + Fmt(reference_evals_.back().objective, 5));
+  {
+    // The base and the reference designs, scored together.
+    std::vector<Candidate> firsts = {{p_.BaseDesign(), seed_}};
+    for (const NamedDesign& r : p_.references) firsts.push_back({r.design, seed_});
+    std::vector<Evaluation> evals = ev_.EvaluateAll(firsts);
+    if (!ev_.failure().ok()) return finish(true);
+    base_eval_ = evals.front();
+    if (!base_eval_.status.ok()) return base_eval_.status.WithContext("the base design");
+    if (base_eval_.interrupted) return finish(true);
+    say("base design: objective " + Fmt(base_eval_.objective, 5));
+    for (size_t i = 0; i < p_.references.size(); ++i) {
+      if (i + 1 >= evals.size() || evals[i + 1].interrupted) return finish(true);
+      reference_evals_.push_back(evals[i + 1]);
+      say("reference " + p_.references[i].name + ": objective " +
+          Fmt(reference_evals_.back().objective, 5));
+    }
   }
   // The search, once per discrete choice.
   const int choices = p_.choices.empty() ? 1 : static_cast<int>(p_.choices.size());
@@ -567,50 +705,82 @@ StatusOr<OptimizeOutcome> Study::Run() {
     so.evaluations = p_.spec.budget().evaluations();
     so.local_fraction = p_.spec.budget().local_fraction();
     so.seed = DeriveSeed(seed_, 0x6973726573ULL + static_cast<uint64_t>(ch));  // "isres"
-    std::string phase;
-    auto f = [&](const std::vector<double>& x) {
-      PointValue v;
-      Evaluation e = ev_.Evaluate(p_.At(x, choice), seed_);
-      if (e.interrupted) {
-        v.stop = true;
-        return v;
+    // A batch of points (the starts, an ISRES generation, a polish step) is scored
+    // together: on the service every worker is busy (search.h: same history either way).
+    const size_t first_row = history_.size();
+    std::vector<Row> batch_rows;
+    size_t batch_next = 0;
+    auto f = [&](const std::vector<PendingPoint>& points) {
+      std::vector<Candidate> candidates;
+      for (const PendingPoint& pt : points) candidates.push_back({p_.At(pt.x, choice), seed_});
+      const std::vector<Evaluation> evals = ev_.EvaluateAll(candidates);
+      std::vector<PointValue> values;
+      batch_rows.clear();
+      batch_next = 0;
+      for (size_t i = 0; i < evals.size(); ++i) {
+        const Evaluation& e = evals[i];
+        PointValue v;
+        if (e.interrupted || !ev_.failure().ok()) {
+          v.stop = true;
+          values.push_back(v);
+          break;
+        }
+        v.objective = std::isfinite(e.objective) && e.status.ok() ? e.objective : -1e300;
+        for (const Side& s : sides_) v.constraints.push_back(e.status.ok() ? s.Value(e) : 1e6);
+        values.push_back(v);
+        Row r;
+        r.phase = points[i].phase;
+        r.choice = choice;
+        r.x = points[i].x;
+        r.e = e;
+        r.feasible = Feasible(e);
+        batch_rows.push_back(r);
       }
-      v.objective = std::isfinite(e.objective) && e.status.ok() ? e.objective : -1e300;
-      for (const Side& s : sides_) v.constraints.push_back(e.status.ok() ? s.Value(e) : 1e6);
-      Row r;
-      r.eval = static_cast<int>(history_.size()) + 1;
-      r.choice = choice;
-      r.x = x;
-      r.e = e;
-      r.feasible = Feasible(e);
-      r.elapsed_s =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-      r.trajectories_so_far = ev_.trajectories();
-      history_.push_back(r);
-      return v;
+      return values;
     };
-    so.on_record = [&](const std::vector<SearchRecord>& records) {
-      history_.back().phase = records.back().phase;
+    so.on_record = [&](const std::vector<SearchRecord>&) {
+      // Called once per point of the last batch, in order.
+      Row row = batch_rows[batch_next++];
+      row.eval = static_cast<int>(history_.size()) + 1;
+      row.elapsed_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+      row.trajectories_so_far = ev_.trajectories();
+      history_.push_back(row);
       if (Status st = WriteProgress(); !st.ok()) say("warning: " + st.message());
-      const Row& r = history_.back();
-      say("evaluation " + std::to_string(r.eval) + " (" + r.phase + "): objective " +
-          Fmt(r.e.objective, 5) + (r.feasible ? "" : " (infeasible)") + ", best " +
+      say("evaluation " + std::to_string(row.eval) + " (" + row.phase + "): objective " +
+          Fmt(row.e.objective, 5) + (row.feasible ? "" : " (infeasible)") + ", best " +
           Fmt(history_[static_cast<size_t>(Best())].e.objective, 5));
     };
-    const SearchResult sr = Search(f, so);
-    // A point whose evaluation was interrupted never reached on_record; drop it.
-    if (!history_.empty() && history_.back().phase.empty()) history_.pop_back();
-    stopped = sr.stopped || Stopped();
+    const SearchResult sr = SearchBatched(f, so);
+    stopped = sr.stopped || Stopped() || !ev_.failure().ok();
+    if (!stopped) KeepSearchOrder(first_row, sr);
   }
   if (stopped || history_.empty() || Best() < 0) return finish(true);
   const Row best = history_[static_cast<size_t>(Best())];
   const Design best_design = p_.At(best.x, best.choice);
+  if (p_.spec.has_second_objective()) {
+    say("Pareto front: epsilon-constraint scan, " +
+        std::to_string(p_.spec.budget().pareto_levels()) + " levels");
+    PERCH_RETURN_IF_ERROR(ScanParetoFront(best));
+    if (pareto_.stopped || Stopped() || !ev_.failure().ok()) return finish(true);
+  }
   // Sensitivity at the optimum.
   if (p_.spec.budget().sensitivity_trajectories() > 0 && !p_.names.empty()) {
     MorrisOptions mo;
     mo.trajectories = p_.spec.budget().sensitivity_trajectories();
     mo.seed = DeriveSeed(seed_, 0x6d6f72726973ULL);
     say("sensitivity: Morris, " + std::to_string(mo.trajectories) + " trajectories");
+    {
+      // The trajectories' points do not depend on the values: noted first, scored together.
+      std::vector<Candidate> points;
+      (void)MorrisEffects(
+          [&](const std::vector<double>& x) -> std::optional<double> {
+            points.push_back({p_.At(x, best.choice), seed_});
+            return 0.0;
+          },
+          best.x, p_.lower, p_.upper, p_.names, mo);
+      ev_.Prefetch(points);
+    }
     sensitivity_ = MorrisEffects(
         [&](const std::vector<double>& x) -> std::optional<double> {
           const Evaluation e = ev_.Evaluate(p_.At(x, best.choice), seed_);
@@ -623,9 +793,14 @@ StatusOr<OptimizeOutcome> Study::Run() {
   }
   // Fresh draws: the optimum against the base and the references.
   say("re-scoring on " + std::to_string(p_.spec.budget().fresh_seeds()) + " fresh seeds");
-  best_fresh_ = Rescore(best_design);
-  base_fresh_ = Rescore(p_.BaseDesign());
-  for (const NamedDesign& r : p_.references) reference_fresh_.push_back(Rescore(r.design));
+  {
+    std::vector<Design> designs = {best_design, p_.BaseDesign()};
+    for (const NamedDesign& r : p_.references) designs.push_back(r.design);
+    std::vector<Fresh> fresh = RescoreAll(designs);
+    best_fresh_ = fresh[0];
+    base_fresh_ = fresh[1];
+    reference_fresh_.assign(fresh.begin() + 2, fresh.end());
+  }
   if (Stopped()) return finish(true);
   fresh_done_ = true;
   gain_ = PairedInterval(best_fresh_.values, base_fresh_.values);
@@ -639,6 +814,13 @@ StatusOr<OptimizeOutcome> Study::Run() {
              " fresh seeds: " + Fmt(gain_.mean, 4) + " [" + Fmt(gain_.lo, 4) + ", " +
              Fmt(gain_.hi, 4) + "] (95%)";
   // Envelopes of the optimum and the base on the sweep's grid, and their comparison.
+  std::vector<perch::v1::SweepSpec> grids;
+  for (const Design& design : {best_design, p_.BaseDesign()}) {
+    auto spec = ev_.DesignSweep(design);
+    if (!spec.ok()) return spec.status();
+    grids.push_back(*spec);
+  }
+  ev_.PrefetchSweeps(grids);
   for (const auto& [dir, design] :
        {std::pair<std::string, Design>{"envelope", best_design}, {"base", p_.BaseDesign()}}) {
     auto spec = ev_.DesignSweep(design);
@@ -660,8 +842,20 @@ StatusOr<OptimizeOutcome> Study::Run() {
 }  // namespace
 
 StatusOr<OptimizeOutcome> RunOptimization(const Problem& problem, const OptimizeOptions& options) {
+  PERCH_RETURN_IF_ERROR(envelope::MakeDirectories(options.out_dir));
+  std::map<std::string, Evaluation> done;
+  if (options.resume) {
+    auto state = ReadStudyState(options.out_dir);
+    if (!state.ok()) return state.status();
+    done = std::move(state->evaluations);
+  }
+  auto journal = StudyJournal::Open(options.out_dir, problem.spec_file, problem, options.resume);
+  if (!journal.ok()) return journal.status();
   Study study(problem, options);
-  return study.Run();
+  study.Resume(done, &*journal);
+  auto outcome = study.Run();
+  if (outcome.ok() && !outcome->interrupted) RemoveStudyState(options.out_dir);
+  return outcome;
 }
 
 }  // namespace perch::optimize

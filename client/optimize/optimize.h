@@ -6,7 +6,8 @@
 // Interrupted (the stop flag, e.g. Ctrl-C), it stops at the next trajectory, drops the
 // evaluation in flight and writes the best design found so far (design.yaml, history,
 // report.md marked interrupted). design.yaml and history.csv are also rewritten after every
-// evaluation, so even a killed run leaves its best design.
+// evaluation, so even a killed run leaves its best design; DIR/.perch-optimize/ keeps every
+// evaluation so that `perch optimize --resume DIR` continues it (study_state.h).
 #pragma once
 
 #include <atomic>
@@ -25,6 +26,9 @@ struct OptimizeOptions {
   bool quiet = false;
   /// Set: every sweep runs on the distributed service (`--service`), else in this process.
   SweepRunner remote;
+  /// Continue the study interrupted in out_dir (study_state.h): its evaluations are taken
+  /// from the journal, so it ends as an uninterrupted run would.
+  bool resume = false;
 };
 
 struct OptimizeOutcome {

@@ -14,13 +14,21 @@ double Violation(const PointValue& v) {
   return s;
 }
 
+// One replay of the deterministic search. Values come from `known` (points evaluated
+// earlier); a point not known yet is added to `pending` and answered with a placeholder
+// while the points the search asks for next cannot depend on it: the rest of the starts
+// and of ISRES's generation (its members are drawn before any is evaluated). The replay
+// stops there, so `pending` is a batch whose members can be evaluated together.
 struct Context {
-  const std::function<PointValue(const std::vector<double>&)>* f;
   const SearchOptions* options;
   SearchResult* result;
-  std::map<std::vector<double>, PointValue> cache;
+  const std::map<std::vector<double>, PointValue>* known;
+  std::vector<PendingPoint>* pending;
+  std::map<std::vector<double>, PointValue> cache;  // this replay's answers
   std::string phase;
   int budget_left = 0;
+  int population = 0;  // ISRES's, in the global phase (0: a sequential method)
+  long calls = 0;      // objective calls in this phase
 
   std::vector<double> Natural(const double* u, size_t n) const {
     std::vector<double> x(n);
@@ -35,25 +43,35 @@ struct Context {
     auto it = cache.find(x);
     if (it != cache.end()) return it->second;
     if (result->stopped || budget_left <= 0) throw nlopt::forced_stop();
-    PointValue v = (*f)(x);
-    if (v.stop) {
-      result->stopped = true;
-      throw nlopt::forced_stop();
+    auto k = known->find(x);
+    PointValue v;
+    if (k != known->end()) {
+      v = k->second;
+    } else {
+      pending->push_back({x, phase});
+      // A sequential method's next point depends on this one's value.
+      if (!options->batches || (population == 0 && phase != "start")) {
+        throw nlopt::forced_stop();
+      }
+      v.constraints.assign(static_cast<size_t>(options->num_constraints), 0.0);  // placeholder
     }
     --budget_left;
-    SearchRecord r{x, v, Violation(v) == 0, phase};
-    result->history.push_back(r);
-    if (r.feasible) result->any_feasible = true;
-    if (options->on_record) options->on_record(result->history);
+    result->history.push_back({x, v, Violation(v) == 0, phase});
     return cache.emplace(x, std::move(v)).first->second;
   }
 };
 
 double ObjectiveThunk(unsigned n, const double* u, double* /*grad*/, void* data) {
   auto* c = static_cast<Context*>(data);
+  ++c->calls;
+  // A new ISRES generation is drawn from the values of the last: stop at its first member
+  // when a value is still pending.
+  if (!c->pending->empty() && c->population > 0 && c->calls > 1 &&
+      (c->calls - 1) % c->population == 0) {
+    throw nlopt::forced_stop();
+  }
   return c->At(c->Natural(u, n)).objective;
 }
-
 struct ConstraintData {
   Context* context;
   int index;
@@ -76,12 +94,14 @@ void RunPhase(nlopt::algorithm algorithm, Context* c, std::vector<double>* u, in
   for (auto& d : *constraints) opt.add_inequality_constraint(ConstraintThunk, &d, 0.0);
   opt.set_maxeval(evaluations);
   if (algorithm == nlopt::GN_ISRES) {
-    opt.set_population(std::max(8u, 4 * (n + 1)));
+    opt.set_population(static_cast<unsigned>(c->population));
   } else {
     opt.set_initial_step(std::vector<double>(n, 0.1));
     opt.set_xtol_rel(1e-4);
   }
   c->budget_left = evaluations;
+  c->calls = 0;
+  c->population = algorithm == nlopt::GN_ISRES ? static_cast<int>(std::max(8u, 4 * (n + 1))) : 0;
   double value = 0;
   try {
     opt.optimize(*u, value);
@@ -113,10 +133,14 @@ int BestRecord(const std::vector<SearchRecord>& history) {
   return best;
 }
 
-SearchResult Search(const std::function<PointValue(const std::vector<double>&)>& f,
-                    const SearchOptions& options) {
+namespace {
+
+// Replays the whole search with the values known so far (see Context); `pending` receives
+// the next batch to evaluate (empty when the replay ran to its end on known values).
+SearchResult Replay(const std::map<std::vector<double>, PointValue>& known,
+                    std::vector<PendingPoint>* pending, const SearchOptions& options) {
   SearchResult result;
-  Context c{&f, &options, &result, {}, "start", 0};
+  Context c{&options, &result, &known, pending, {}, "start"};
   const size_t n = options.lower.size();
   std::vector<ConstraintData> constraints;
   for (int i = 0; i < options.num_constraints; ++i) constraints.push_back({&c, i});
@@ -124,7 +148,7 @@ SearchResult Search(const std::function<PointValue(const std::vector<double>&)>&
   int global = options.evaluations - local;
   std::vector<double> u(n, 0.5);
   for (const std::vector<double>& start : options.starts) {
-    if (result.stopped || global <= 0) break;
+    if (global <= 0) break;
     c.budget_left = 1;
     try {
       const size_t before = result.history.size();
@@ -139,13 +163,15 @@ SearchResult Search(const std::function<PointValue(const std::vector<double>&)>&
     }
   }
   nlopt::srand(options.seed);
-  if (!result.stopped && global > 0) {
+  if (global > 0) {
     c.phase = "global";
     RunPhase(nlopt::GN_ISRES, &c, &u, global, &constraints);
   }
+  // The polish starts from the best point: it needs every value so far.
+  if (!pending->empty()) return result;
   const int used = static_cast<int>(result.history.size());
   const int local_budget = options.evaluations - used;
-  if (!result.stopped && local_budget > 0 && !result.history.empty()) {
+  if (local_budget > 0 && !result.history.empty()) {
     const SearchRecord& b = result.history[static_cast<size_t>(BestRecord(result.history))];
     for (size_t i = 0; i < n; ++i) {
       u[i] = (b.x[i] - options.lower[i]) / (options.upper[i] - options.lower[i]);
@@ -155,6 +181,55 @@ SearchResult Search(const std::function<PointValue(const std::vector<double>&)>&
   }
   result.best = BestRecord(result.history);
   return result;
+}
+
+}  // namespace
+
+SearchResult SearchBatched(const BatchObjective& f, const SearchOptions& options) {
+  std::map<std::vector<double>, PointValue> known;
+  SearchResult evaluated;  // every point evaluated, in order
+  for (;;) {
+    std::vector<PendingPoint> pending;
+    SearchResult replay = Replay(known, &pending, options);
+    if (pending.empty()) {
+      // Ran to its end on evaluated values: exactly the one-point-at-a-time search.
+      for (const SearchRecord& r : replay.history) {
+        if (r.feasible) replay.any_feasible = true;
+      }
+      replay.speculative = static_cast<int>(evaluated.history.size() - replay.history.size());
+      return replay;
+    }
+    const std::vector<PointValue> values = f(pending);
+    for (size_t i = 0; i < pending.size(); ++i) {
+      if (i >= values.size() || values[i].stop) {
+        evaluated.stopped = true;
+        break;
+      }
+      known.emplace(pending[i].x, values[i]);
+      SearchRecord r{pending[i].x, values[i], Violation(values[i]) == 0, pending[i].phase};
+      if (r.feasible) evaluated.any_feasible = true;
+      evaluated.history.push_back(std::move(r));
+      if (options.on_record) options.on_record(evaluated.history);
+    }
+    if (evaluated.stopped) {
+      evaluated.best = BestRecord(evaluated.history);
+      return evaluated;
+    }
+  }
+}
+
+SearchResult Search(const std::function<PointValue(const std::vector<double>&)>& f,
+                    const SearchOptions& options) {
+  return SearchBatched(
+      [&f](const std::vector<PendingPoint>& points) {
+        std::vector<PointValue> values;
+        for (const PendingPoint& p : points) {
+          values.push_back(f(p.x));
+          if (values.back().stop) break;
+        }
+        return values;
+      },
+      options);
 }
 
 }  // namespace perch::optimize

@@ -306,6 +306,8 @@ StatusOr<Problem> LoadOptimizeSpec(const std::string& path) {
   if (b->evaluations() == 0) b->set_evaluations(60);
   if (!root["budget"] || !root["budget"]["local_fraction"]) b->set_local_fraction(0.3);
   if (b->fresh_seeds() == 0) b->set_fresh_seeds(8);
+  if (b->pareto_levels() == 0) b->set_pareto_levels(5);
+  if (b->pareto_evaluations() == 0) b->set_pareto_evaluations(20);
   if (!root["budget"] || !root["budget"]["sensitivity_trajectories"]) {
     b->set_sensitivity_trajectories(4);
   }

@@ -147,7 +147,7 @@ std::string FormatNumber(double v) {
 }
 
 std::string PanelLabel(const Panel& p) {
-  return p.configuration + " (" + FormatNumber(p.surface_angle) + "\u00b0, pitch " +
+  return p.configuration + " (surface " + FormatNumber(p.surface_angle) + "\u00b0, pitch " +
          FormatNumber(p.pitch) + "\u00b0)";
 }
 
@@ -255,7 +255,7 @@ double LegendHeight(const PlotOptions& options) {
              + kLegendRow + 34 + 2 * 14 + 10        // shading header, bar + ticks, captions
              + 2 * kLegendRow;                      // uncertain, not run
   if (!options.measured.empty()) h += kLegendRow;
-  if (HasResiduals(options)) h += 2 * kLegendRow + 18;  // ring scale, its captions
+  if (HasResiduals(options)) h += 2 * kLegendRow + 32;  // ring scale, its two captions
   if (options.base != nullptr) h += kLegendRow;
   return h;
 }
@@ -672,7 +672,9 @@ void DrawLegend(cairo_t* cr, const PlotOptions& options, bool adaptive) {
            i == 0 ? "<= -3" : (i == 4 ? ">= +3" : FormatNumber(values[i])), kFontLegendSmall, 0.5);
     }
     y += kLegendRow;
-    Text(cr, x, y + 11 + 4, "red: fewer successes than predicted, blue: more", kFontLegendSmall);
+    Text(cr, x, y + 11 + 4, "red: fewer successes than predicted;", kFontLegendSmall);
+    y += 14;
+    Text(cr, x, y + 11 + 4, "blue: more. Beside a ring: r, where |r| >= 2", kFontLegendSmall);
     y += 14;
   }
   if (options.base != nullptr) {

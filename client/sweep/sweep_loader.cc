@@ -62,7 +62,37 @@ std::string Where(const std::string& file, const YAML::Node& node) {
 struct Layer {
   std::string file;
   YAML::Node root;
+  /// The file's key errors (unknown keys, wrong types), one per entry, "file:line:col: ...":
+  /// kept so that they are reported together with the sweep's other problems.
+  std::vector<std::string> merge_errors;
 };
+
+// The first and last line (0-based) of `node` and everything under it.
+void LineSpan(const YAML::Node& node, int* first, int* last) {
+  if (!node.IsDefined()) return;
+  if (node.Mark().line >= 0) {
+    *first = std::min(*first, node.Mark().line);
+    *last = std::max(*last, node.Mark().line);
+  }
+  if (node.IsMap()) {
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      LineSpan(it->first, first, last);
+      LineSpan(it->second, first, last);
+    }
+  } else if (node.IsSequence()) {
+    for (auto it = node.begin(); it != node.end(); ++it) LineSpan(*it, first, last);
+  }
+}
+
+// The 0-based line of an error "file:line:col: ..." of `file`, or -1.
+int ErrorLine(const std::string& error, const std::string& file) {
+  if (error.compare(0, file.size() + 1, file + ":") != 0) return -1;
+  const size_t start = file.size() + 1;
+  size_t end = start;
+  while (end < error.size() && std::isdigit(static_cast<unsigned char>(error[end]))) ++end;
+  if (end == start) return -1;
+  return std::stoi(error.substr(start, end - start)) - 1;
+}
 
 // The --set rule: a command-line --set of a parameter the sweep samples would be overwritten
 // by every trajectory's draw, so it is refused, naming the uncertainty entry (at the file and
@@ -107,18 +137,8 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
     }
     return Where(source, layers.empty() ? YAML::Node() : NodeAt(layers.back().root, path));
   };
-  if (auto issue = envelope::CheckAdaptive(spec)) {
-    return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
-  }
-  // An adaptive sweep's samples per point come from its `adaptive` block.
-  if (spec.has_adaptive() && spec.samples_per_cell() == 0) {
-    spec.set_samples_per_cell(static_cast<int32_t>(envelope::SettingsOf(spec).max_samples));
-  }
-  if (auto issue = runner::CheckSweep(spec, /*resolved=*/false)) {
-    return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
-  }
-  PERCH_RETURN_IF_ERROR(CheckSetsAgainstUncertainty(spec, extra_sets, at));
-  // Problems are collected phase by phase, so a file's mistakes are reported together.
+  // Problems are collected phase by phase, so a file's mistakes are reported together: the
+  // files' key errors, then the sweep's checks, then the model's.
   std::vector<std::string> errors;
   auto collect = [&](const Status& st) {
     if (!st.ok() && std::find(errors.begin(), errors.end(), st.message()) == errors.end()) {
@@ -131,6 +151,41 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
     if (errors.size() > 1) text += "\n(" + std::to_string(errors.size()) + " errors)";
     return Status::InvalidArgument(text);
   };
+  for (const Layer& layer : layers) {
+    for (const std::string& e : layer.merge_errors) collect(Status::InvalidArgument(e));
+    // A file that is not a mapping of keys gives nothing more to check.
+    if (!layer.merge_errors.empty() && !layer.root.IsMap()) return report();
+  }
+  // A check on a key whose YAML already had an error repeats it (a range missing the min
+  // that could not be read): it is left out.
+  auto follows_key_error = [&](const std::string& path) {
+    const std::string key = TopKey(path);
+    for (auto it = layers.rbegin(); it != layers.rend(); ++it) {
+      if (!it->root.IsMap() || !it->root[key]) continue;
+      int first = 1 << 30, last = -1;
+      LineSpan(it->root[key], &first, &last);
+      for (const std::string& e : it->merge_errors) {
+        const int line = ErrorLine(e, it->file);
+        if (line >= first && line <= last) return true;
+      }
+      return false;
+    }
+    return false;
+  };
+  auto add_issue = [&](const runner::SweepIssue& issue) {
+    if (follows_key_error(issue.path)) return;
+    collect(Status::InvalidArgument(at(issue.path) + ": " + issue.path + ": " + issue.message));
+  };
+  if (auto issue = envelope::CheckAdaptive(spec)) add_issue(*issue);
+  // An adaptive sweep's samples per point come from its `adaptive` block.
+  if (spec.has_adaptive() && spec.samples_per_cell() == 0) {
+    spec.set_samples_per_cell(static_cast<int32_t>(envelope::SettingsOf(spec).max_samples));
+  }
+  for (const runner::SweepIssue& issue : runner::CheckSweepAll(spec, /*resolved=*/false)) {
+    add_issue(issue);
+  }
+  collect(CheckSetsAgainstUncertainty(spec, extra_sets, at));
+
   // The base model: the paper's, the sweep's model file, its effects and overrides.
   perch::v1::Model base = model::PaperModel();
   const config::MergeOptions options = ModelMergeOptions();
@@ -180,9 +235,10 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
     *cfg->mutable_resolved_model() = std::move(m);
   }
   if (!errors.empty()) return report();
-  if (auto issue = runner::CheckSweep(spec, /*resolved=*/true)) {
-    return Status::InvalidArgument(at(issue->path) + ": " + issue->path + ": " + issue->message);
+  for (const runner::SweepIssue& issue : runner::CheckSweepAll(spec, /*resolved=*/true)) {
+    add_issue(issue);
   }
+  if (!errors.empty()) return report();
   return spec;
 }
 
@@ -239,9 +295,16 @@ Status ReadSweepNode(const YAML::Node& node, const std::string& path,
       }
     }
   }
-  PERCH_RETURN_IF_ERROR(config::MergeYaml(node, spec, path));
+  // Key errors are kept, not returned: Resolve reports them with the sweep's other problems.
+  std::vector<std::string> merge_errors;
+  if (Status st = config::MergeYaml(node, spec, path); !st.ok()) {
+    std::stringstream lines(st.message());
+    for (std::string line; std::getline(lines, line);) {
+      if (!line.empty() && line.front() != '(') merge_errors.push_back(line);
+    }
+  }
   spec->clear_extends();
-  layers->push_back({path, node});
+  layers->push_back({path, node, std::move(merge_errors)});
   *dir = dir_of_path;
   return Status::Ok();
 }

@@ -126,6 +126,33 @@ else
   fail "bad sweep (rc $rc)"; cat "$tmp/err"
 fi
 
+# A file with several mistakes gets them all in one go, each at its file:line:col with the fix.
+cat >"$tmp/many.yaml" <<'YAML'
+samples_per_cell: 0
+normal_velocity: {min: 2, max: 0.5, count: 4}
+pitch: {min: 0, max: 10, count: 1}
+tangential_velocty: [0]
+configurations: [vertical, moon]
+uncertainty:
+  - {parameter: foam.normal_damping, kind: uniform, lower: 3, upper: 1}
+  - {parameter: foam.dampng, kind: normal, mean: 1, sd: 0.1}
+  - {parameter: foam.stiffness, kind: normal, mean: 100, sd: abc}
+YAML
+"$perch" run "$tmp/many.yaml" --out "$tmp/never" 2>"$tmp/err"; rc=$?
+expect_all=1
+for want in "many.yaml:1:19: samples_per_cell: give samples_per_cell >= 1" \
+            "many.yaml:2:18: normal_velocity: min must not exceed max" \
+            "many.yaml:3:30: pitch.count: count 1 takes one value" \
+            "many.yaml:4:1: .*tangential_velocty" \
+            "many.yaml:5:27: configurations\[1\]: unknown configuration 'moon'" \
+            "many.yaml:7:5: uncertainty\[0\]: a uniform distribution needs lower < upper" \
+            "many.yaml:8:18: uncertainty\[1\].parameter: .*foam.dampng" \
+            "many.yaml:9:.*uncertainty\[2\].sd.*abc" "(8 errors)"; do
+  grep -q -- "$want" "$tmp/err" || { expect_all=0; echo "missing: $want"; }
+done
+[ "$rc" = 2 ] && [ "$expect_all" = 1 ] && [ ! -e "$tmp/never" ] \
+  && ok "a sweep's 8 mistakes reported together, each at file:line:col, exit 2" || { fail "many errors (rc $rc)"; cat "$tmp/err"; }
+
 # --- Ctrl-C: stops cleanly, keeps what is done ------------------------------------------------
 cat >"$tmp/big.yaml" <<YAML
 extends: $src/client/examples/vertical-wall.yaml

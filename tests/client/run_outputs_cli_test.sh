@@ -126,11 +126,27 @@ if [ "$rc" = 130 ] && [ -s "$tmp/int/.perch-run/state.json" ] && grep -q "contin
 else
   fail "interrupt (rc $rc; the run may have finished before the signal)"; cat "$tmp/int.out"
 fi
+# The interrupted run's files, to check that a refused resume leaves them as they are.
+snapshot() { (cd "$tmp/int" && find . -type f | sort | xargs md5sum); }
+before=$(snapshot)
 "$perch" run --resume "$tmp/int" --set foam.stiffness=1 2>"$tmp/err"; rc=$?
-[ "$rc" = 2 ] && grep -q "resume DIR continues an interrupted run with its own sweep" "$tmp/err" \
-  && ok "--resume refuses to change the sweep" || { fail "--resume --set (rc $rc)"; cat "$tmp/err"; }
-# Resume on one thread (a different schedule), interrupt it again, resume again.
-"$perch" run --resume "$tmp/int" --threads 1 --quiet >/dev/null 2>&1 &
+[ "$rc" = 2 ] && grep -q "with --set foam.stiffness=1 is not the sweep interrupted there" "$tmp/err" \
+  && grep -q "foam.stiffness: .* in the interrupted run, 1 now" "$tmp/err" && grep -q "nothing was written" "$tmp/err" \
+  && [ "$(snapshot)" = "$before" ] \
+  && ok "--resume --set of another value: refused naming the parameter and both values, nothing written" \
+  || { fail "--resume --set (rc $rc)"; cat "$tmp/err"; }
+sed 's/count: 6}/count: 5}/' "$tmp/long.yaml" >"$tmp/long5.yaml"
+"$perch" run "$tmp/long5.yaml" --resume "$tmp/int" 2>"$tmp/err"; rc=$?
+[ "$rc" = 2 ] && grep -q "the sweep file $tmp/long5.yaml is not the sweep interrupted there" "$tmp/err" \
+  && grep -q "tangential_velocity.count: 6 in the interrupted run, 5 now" "$tmp/err" && [ "$(snapshot)" = "$before" ] \
+  && ok "--resume with another sweep file: refused naming the field that differs, nothing written" \
+  || { fail "--resume other sweep (rc $rc)"; cat "$tmp/err"; }
+"$perch" run "$tmp/long.yaml" --resume "$tmp/int" --out "$tmp/x" 2>"$tmp/err"; rc=$?
+[ "$rc" = 2 ] && grep -q "give only --threads or --quiet" "$tmp/err" && [ ! -e "$tmp/x" ] \
+  && ok "--resume with --out: refused" || { fail "--resume --out (rc $rc)"; cat "$tmp/err"; }
+# Resume on one thread (a different schedule), naming the same sweep file again (as a user
+# repeating the interrupted command does), interrupt it again, resume again.
+"$perch" run "$tmp/long.yaml" --resume "$tmp/int" --threads 1 --quiet >/dev/null 2>&1 &
 pid=$!
 sleep 1
 kill -INT "$pid"; wait "$pid"; rc1=$?

@@ -147,71 +147,88 @@ bool BuiltInConfiguration(const std::string& name, double* surface_angle, double
   return true;
 }
 
-std::optional<SweepIssue> CheckSweep(const SweepSpec& s, bool resolved) {
+std::vector<SweepIssue> CheckSweepAll(const SweepSpec& s, bool resolved) {
+  std::vector<SweepIssue> issues;
+  auto add = [&](std::optional<SweepIssue> i) {
+    if (i) issues.push_back(std::move(*i));
+  };
   if (s.samples_per_cell() < 1) {
-    return Issue("samples_per_cell", "give samples_per_cell >= 1 (trajectories per cell)");
+    add(Issue("samples_per_cell", "give samples_per_cell >= 1 (trajectories per cell)"));
   }
-  if (auto i = CheckAxis(s.normal_velocity(), "normal_velocity", 0, 50, "m/s", true)) return i;
-  if (auto i = CheckAxis(s.tangential_velocity(), "tangential_velocity", -50, 50, "m/s", false)) {
-    return i;
-  }
-  if (auto i = CheckAxis(s.pitch(), "pitch", -80, 80, "deg", false)) return i;
-  if (auto i = CheckAxis(s.surface_angle(), "surface_angle", 0, 180, "deg", false)) return i;
+  add(CheckAxis(s.normal_velocity(), "normal_velocity", 0, 50, "m/s", true));
+  add(CheckAxis(s.tangential_velocity(), "tangential_velocity", -50, 50, "m/s", false));
+  add(CheckAxis(s.pitch(), "pitch", -80, 80, "deg", false));
+  add(CheckAxis(s.surface_angle(), "surface_angle", 0, 180, "deg", false));
+  bool surface_reported = false, pitch_reported = false;  // one message per axis
   for (int c = 0; c < s.configurations_size(); ++c) {
     const auto& cfg = s.configurations(c);
     const std::string path = "configurations[" + std::to_string(c) + "]";
-    if (cfg.name().empty()) return Issue(path + ".name", "every configuration needs a name");
-    for (int d = 0; d < c; ++d) {
-      if (s.configurations(d).name() == cfg.name()) {
-        return Issue(path + ".name", "configuration '" + cfg.name() + "' is listed twice");
-      }
+    if (cfg.name().empty()) {
+      add(Issue(path + ".name", "every configuration needs a name"));
+      continue;
     }
+    bool twice = false;
+    for (int d = 0; d < c && !twice; ++d) twice = s.configurations(d).name() == cfg.name();
+    if (twice) add(Issue(path + ".name", "configuration '" + cfg.name() + "' is listed twice"));
     double surface = 0, pitch = 0;
     const bool built_in = BuiltInConfiguration(cfg.name(), &surface, &pitch);
     if (!built_in && !cfg.has_surface_angle() && !AxisPresent(s.surface_angle())) {
-      return Issue(path, "unknown configuration '" + cfg.name() +
-                             "': use vertical, vertical-20deg or inverted, or give its "
-                             "surface_angle (and pitch)");
+      add(Issue(path, "unknown configuration '" + cfg.name() +
+                          "': use vertical, vertical-20deg or inverted, or give its "
+                          "surface_angle (and pitch)"));
+      continue;
     }
-    if ((built_in || cfg.has_surface_angle()) && AxisPresent(s.surface_angle())) {
-      return Issue("surface_angle", "configuration '" + cfg.name() +
-                                        "' fixes the surface angle; remove the surface_angle "
-                                        "axis or give configurations without one");
+    if ((built_in || cfg.has_surface_angle()) && AxisPresent(s.surface_angle()) &&
+        !surface_reported) {
+      surface_reported = true;
+      add(Issue("surface_angle", "configuration '" + cfg.name() +
+                                     "' fixes the surface angle; remove the surface_angle "
+                                     "axis or give configurations without one"));
     }
-    if ((built_in || cfg.has_pitch()) && AxisPresent(s.pitch())) {
-      return Issue("pitch", "configuration '" + cfg.name() +
-                                "' fixes the pitch; remove the pitch axis or give "
-                                "configurations without one");
+    if ((built_in || cfg.has_pitch()) && AxisPresent(s.pitch()) && !pitch_reported) {
+      pitch_reported = true;
+      add(Issue("pitch", "configuration '" + cfg.name() +
+                             "' fixes the pitch; remove the pitch axis or give "
+                             "configurations without one"));
     }
     if (resolved) {
-      if (!cfg.has_resolved_model()) return Issue(path, "not resolved: no model");
+      if (!cfg.has_resolved_model()) {
+        add(Issue(path, "not resolved: no model"));
+        continue;
+      }
       if (Status st = config::ValidateRanges(cfg.resolved_model()); !st.ok()) {
-        return Issue(path + ".resolved_model", st.message());
+        add(Issue(path + ".resolved_model", st.message()));
+        continue;
       }
       try {
         model::Compile(cfg.resolved_model());
       } catch (const std::invalid_argument& e) {
-        return Issue(path, std::string("model of configuration '") + cfg.name() + "': " + e.what());
+        add(Issue(path, std::string("model of configuration '") + cfg.name() + "': " + e.what()));
       }
     }
   }
   if (resolved && s.configurations_size() == 0) {
-    return Issue("configurations", "not resolved: no configuration");
+    add(Issue("configurations", "not resolved: no configuration"));
   }
   for (int d = 0; d < s.uncertainty_size(); ++d) {
-    if (auto i = CheckDistribution(s.uncertainty(d), "uncertainty[" + std::to_string(d) + "]")) {
-      return i;
-    }
+    add(CheckDistribution(s.uncertainty(d), "uncertainty[" + std::to_string(d) + "]"));
   }
   const uint64_t cells_per_config =
       AxisValues(s.normal_velocity(), 0).size() * AxisValues(s.tangential_velocity(), 0).size() *
       AxisValues(s.pitch(), 0).size() * AxisValues(s.surface_angle(), 0).size();
   const uint64_t cells = cells_per_config * std::max(1, s.configurations_size());
-  if (cells > (1u << 30) || cells * static_cast<uint64_t>(s.samples_per_cell()) > (1ull << 40)) {
-    return Issue("samples_per_cell",
-                 "the sweep is too large (" + std::to_string(cells) + " cells); split it");
+  if (cells > (1u << 30) ||
+      cells * static_cast<uint64_t>(std::max(0, s.samples_per_cell())) > (1ull << 40)) {
+    add(Issue("samples_per_cell",
+              "the sweep is too large (" + std::to_string(cells) + " cells); split it"));
   }
-  return std::nullopt;
+  return issues;
+}
+
+std::optional<SweepIssue> CheckSweep(const SweepSpec& s, bool resolved) {
+  std::vector<SweepIssue> issues = CheckSweepAll(s, resolved);
+  if (issues.empty()) return std::nullopt;
+  return std::move(issues.front());
 }
 
 StatusOr<SweepLayout> SweepLayout::Build(const SweepSpec& s) {

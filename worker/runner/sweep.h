@@ -61,7 +61,11 @@ bool BuiltInConfiguration(const std::string& name, double* surface_angle, double
 /// Checks everything about a sweep that does not need its files: axes, configurations,
 /// distributions (parameter names, kinds, support inside the physical range), launcher
 /// scatter, sample counts. For a resolved sweep also checks that each configuration's
-/// model is complete and compiles. Returns the first issue found.
+/// model is complete and compiles. Returns every issue found, in the file's key order
+/// (axes, configurations, uncertainty, size), so a file's mistakes are reported together.
+std::vector<SweepIssue> CheckSweepAll(const perch::v1::SweepSpec& spec, bool resolved);
+
+/// The first issue CheckSweepAll finds, if any.
 std::optional<SweepIssue> CheckSweep(const perch::v1::SweepSpec& spec, bool resolved);
 
 /// The cell layout of a resolved sweep.

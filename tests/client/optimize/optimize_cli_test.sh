@@ -85,7 +85,7 @@ objective:
 second_objective: {kind: success_area}
 constraints:
   - {figure: min_perch_normal_velocity, max: 1.5}
-budget: {evaluations: 12, fresh_seeds: 3, sensitivity_trajectories: 1}
+budget: {evaluations: 12, fresh_seeds: 3, sensitivity_trajectories: 1, pareto_levels: 2, pareto_evaluations: 4}
 references:
   - {name: 2x normal damping, set: [foam.normal_damping=4.2]}
 YAML
@@ -107,8 +107,10 @@ import csv, json, os, sys
 d = sys.argv[1]
 j = json.load(open(d + "/optimize.json"))
 rows = list(csv.DictReader(open(d + "/history.csv")))
-assert len(rows) == j["evaluations"] and 2 <= len(rows) <= 12, len(rows)
-best = max((r for r in rows if r["feasible"] == "1"), key=lambda r: float(r["objective"]))
+assert len(rows) == j["evaluations"], len(rows)
+search = [r for r in rows if not r["phase"].startswith("pareto")]
+assert 2 <= len(search) <= 12 and len(rows) > len(search), (len(search), len(rows))
+best = max((r for r in search if r["feasible"] == "1"), key=lambda r: float(r["objective"]))
 assert float(best["objective"]) == j["best"]["objective"]
 assert j["best"]["objective"] >= j["base"]["objective"]  # the base is the search's first point
 g = j["fresh"]["gain"]
@@ -229,6 +231,64 @@ assert design["foam"]["normal_damping"] == float(best["foam.normal_damping"])
 assert design["rebound"]["stiffness"] == float(best["rebound.stiffness"])
 assert "**Interrupted**" in open(d + "/report.md").read()
 assert not glob.glob(d + "/*.tmp") and not glob.glob(d + "/*.part")
+PY
+
+# --- --resume: an interrupted study continues to the uninterrupted run's files ------------------
+cat >"$tmp/res.yaml" <<YAML
+name: resumable
+extends: sweep.yaml
+design:
+  - {parameter: foam.normal_damping, lower: 0, upper: 8}
+  - {parameter: rebound.stiffness, lower: 10, upper: 300}
+objective:
+  kind: expected_success
+  approach: {normal_velocity_mean: 2.4, normal_velocity_sd: 0.5, tangential_velocity_sd: 0.4, pitch_sd: 5, samples: 2000}
+second_objective: {kind: success_area}
+budget: {evaluations: 16, fresh_seeds: 2, sensitivity_trajectories: 1, pareto_levels: 1, pareto_evaluations: 3}
+YAML
+"$perch" optimize "$tmp/res.yaml" --out "$tmp/res-ref" --threads 2 --quiet >/dev/null 2>&1 || fail "resume reference run"
+"$perch" optimize "$tmp/res.yaml" --out "$tmp/res" --threads 2 --quiet >"$tmp/res.out" 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do
+  [ -f "$tmp/res/history.csv" ] && [ "$(wc -l <"$tmp/res/history.csv")" -ge 6 ] && break
+  sleep 0.05
+done
+kill -INT "$pid"; wait "$pid"; rc=$?
+rows=$(($(wc -l <"$tmp/res/history.csv") - 1))
+if [ "$rc" = 130 ] && [ -s "$tmp/res/.perch-optimize/evaluations.jsonl" ] \
+   && grep -q "continue with: perch optimize --resume $tmp/res" "$tmp/res.out"; then
+  ok "SIGINT after $rows evaluations: exit 130, journal kept, the command to continue printed"
+else
+  fail "interrupt before resume (rc $rc)"; cat "$tmp/res.out"
+fi
+# A changed spec is refused, naming it; nothing written.
+sed 's/upper: 300/upper: 299/' "$tmp/res.yaml" >"$tmp/res-changed.yaml"
+before=$(cd "$tmp/res" && find . -type f | sort | xargs md5sum)
+"$perch" optimize --resume "$tmp/res" "$tmp/res-changed.yaml" --quiet >/dev/null 2>"$tmp/err"; rc=$?
+[ "$rc" = 2 ] && grep -q "res-changed.yaml (or the sweep it extends) is not the study interrupted there" "$tmp/err" \
+  && [ "$(cd "$tmp/res" && find . -type f | sort | xargs md5sum)" = "$before" ] \
+  && ok "--resume with a changed spec: exit 2, named, nothing written" || { fail "--resume changed spec (rc $rc)"; cat "$tmp/err"; }
+# Resumed on one thread: the files of the uninterrupted two-thread run.
+"$perch" optimize --resume "$tmp/res" --threads 1 --quiet >"$tmp/res2.out" 2>&1; rc=$?
+same=1
+cmp -s <(grep -v '^#' "$tmp/res/design.yaml") <(grep -v '^#' "$tmp/res-ref/design.yaml") || { same=0; echo "differs: design.yaml"; }
+for f in history.csv optimize.json pareto.csv envelope/envelope.csv base/envelope.csv compare/compare.json; do
+  cmp -s "$tmp/res/$f" "$tmp/res-ref/$f" || { same=0; echo "differs: $f"; }
+done
+[ "$rc" = 0 ] && [ "$same" = 1 ] && [ ! -e "$tmp/res/.perch-optimize" ] \
+  && ok "--resume: history, design, optimize.json, Pareto front and envelopes identical to the uninterrupted run" \
+  || { fail "resume (rc $rc)"; cat "$tmp/res2.out"; }
+"$perch" optimize --resume "$tmp/res" >"$tmp/res3.out" 2>&1 && grep -q "complete, nothing to resume" "$tmp/res3.out" \
+  && ok "--resume of a complete study: nothing to do, exit 0" || { fail "resume complete"; cat "$tmp/res3.out"; }
+python3 - "$tmp/res-ref" <<'PY' && ok "Pareto front from the epsilon-constraint scan: A, the level and B in pareto.csv's rows or history" || fail "pareto scan rows"
+import csv, sys
+d = sys.argv[1]
+rows = list(csv.DictReader(open(d + "/history.csv")))
+phases = {r["phase"] for r in rows}
+assert "pareto anchor" in phases and "pareto level 1" in phases, phases
+assert "epsilon-constraint scan" in open(d + "/report.md").read()
+front = list(csv.DictReader(open(d + "/pareto.csv")))
+assert front and {"found_by", "scan_optimum"} <= set(front[0]), front[:1]
 PY
 
 finish optimize_cli_test

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "client/optimize/design_overlay.h"
+#include "client/optimize/pareto.h"
 #include "client/optimize/sensitivity.h"
 #include "client/optimize/spec_loader.h"
 #include "client/sweep/sweep_loader.h"
@@ -102,6 +103,91 @@ TEST(SearchTest, StopsWhenTheObjectiveAsks) {
   EXPECT_TRUE(r.stopped);
   EXPECT_EQ(r.history.size(), 5u);  // the stopped evaluation is not recorded
   EXPECT_GE(r.best, 0);
+}
+
+TEST(SearchTest, BatchesChangeNothingAndHoldWholeGenerations) {
+  // The same search handed over in batches (as on the service) and one point at a time.
+  std::vector<size_t> sizes;
+  std::vector<std::vector<double>> order;
+  auto batched_f = [&](const std::vector<PendingPoint>& points) {
+    sizes.push_back(points.size());
+    std::vector<PointValue> values;
+    for (const PendingPoint& p : points) {
+      order.push_back(p.x);
+      values.push_back(Quadratic(p.x));
+    }
+    return values;
+  };
+  SearchOptions o = QuadraticOptions(5);
+  const SearchResult batched = SearchBatched(batched_f, o);
+  o.batches = false;
+  const SearchResult plain = Search(Quadratic, o);
+  ASSERT_EQ(batched.history.size(), plain.history.size());
+  for (size_t i = 0; i < plain.history.size(); ++i) {
+    EXPECT_EQ(batched.history[i].x, plain.history[i].x) << i;
+    EXPECT_EQ(batched.history[i].phase, plain.history[i].phase) << i;
+    EXPECT_EQ(batched.history[i].value.objective, plain.history[i].value.objective) << i;
+  }
+  EXPECT_EQ(batched.best, plain.best);
+  EXPECT_EQ(batched.speculative, 0);
+  // Every point evaluated once, in the history's order.
+  ASSERT_EQ(order.size(), plain.history.size());
+  for (size_t i = 0; i < order.size(); ++i) EXPECT_EQ(order[i], plain.history[i].x);
+  // ISRES's generations (12 members for 2 parameters) went in whole batches: the start and
+  // the first generation's 11 new members together, then 12 (minus survivors already known).
+  ASSERT_GE(sizes.size(), 3u);
+  EXPECT_EQ(sizes[0], 12u);
+  size_t most = 0;
+  for (size_t k : sizes) most = std::max(most, k);
+  EXPECT_EQ(most, 12u);
+  EXPECT_EQ(sizes.back(), 1u);  // the COBYLA polish: one point at a time
+}
+
+TEST(ParetoTest, TheEpsilonConstraintScanLiesOnAKnownFront) {
+  // max f1 = x, max f2 = 1 - x^2 - y^2 on [0,1]^2 with x + y <= 1.5 (not binding on the
+  // front): every Pareto-optimal point has y = 0, so the front is f2 = 1 - f1^2, f1 in [0, 1].
+  auto f = [](const std::vector<PendingPoint>& points) {
+    std::vector<BiValue> out;
+    for (const PendingPoint& p : points) {
+      BiValue v;
+      v.first = p.x[0];
+      v.second = 1 - p.x[0] * p.x[0] - p.x[1] * p.x[1];
+      v.constraints = {(p.x[0] + p.x[1] - 1.5) / 1.5};
+      out.push_back(v);
+    }
+    return out;
+  };
+  ParetoOptions o;
+  o.lower = {0, 0};
+  o.upper = {1, 1};
+  o.num_constraints = 1;
+  o.first_optimum = {1.0, 0.3};  // the first objective's optimum (any y)
+  o.levels = 4;
+  o.evaluations = 60;
+  o.seed = 3;
+  const ParetoResult r = ParetoScan(f, o);
+  ASSERT_FALSE(r.stopped);
+  ASSERT_EQ(r.optima.size(), 6u);  // A, 4 levels, B
+  EXPECT_EQ(r.optima.front().search, "A");
+  EXPECT_EQ(r.optima.back().search, "B");
+  // B: the second objective's optimum, (0, 0), f2 = 1.
+  EXPECT_NEAR(r.optima.back().second, 1.0, 1e-3);
+  for (size_t i = 1; i + 1 < r.optima.size(); ++i) {
+    const ParetoPoint& p = r.optima[i];
+    // On the front (y -> 0), at its threshold (the constraint binds), in order.
+    EXPECT_NEAR(p.second, 1 - p.first * p.first, 2e-3) << p.search;
+    EXPECT_NEAR(p.x[1], 0.0, 0.05) << p.search;
+    EXPECT_GE(p.second, p.epsilon - 1e-6) << p.search;
+    EXPECT_NEAR(p.second, p.epsilon, 5e-3) << p.search;
+    EXPECT_GT(p.second, r.optima[i - 1].second) << p.search;
+  }
+  // The front spans the range: the levels' f1 fall from near 1 toward 0.
+  EXPECT_GT(r.optima[1].first, 0.8);
+  EXPECT_LT(r.optima[4].first, 0.6);
+  // NonDominated keeps exactly the non-dominated pairs, sorted by the first.
+  const std::vector<size_t> nd =
+      NonDominated({{0.5, 0.5}, {0.2, 0.9}, {0.4, 0.4}, {0.9, 0.1}, {0.5, 0.5}});
+  EXPECT_EQ(nd, (std::vector<size_t>{1, 0, 3}));
 }
 
 TEST(SensitivityTest, MorrisOnALinearFunctionGivesItsSlopes) {
