@@ -58,30 +58,21 @@ class Recorder : public MessageDifferencer::Reporter {
     }
     return out;
   }
-  // The leaf's value: the reporter hands the top-level messages; walk down to the leaf's
-  // parent (using the indices of the side asked for).
-  static std::string Value(const Message& top,
+  // The leaf's value: the reporter hands the messages holding the leaf field (its parent
+  // on each side, indexed by the side's own indices).
+  static std::string Value(const Message& parent,
                            const std::vector<MessageDifferencer::SpecificField>& path,
                            bool second) {
-    auto index_of = [second](const MessageDifferencer::SpecificField& f) {
-      return second && f.new_index >= 0 ? f.new_index : f.index;
-    };
-    const Message* m = &top;
-    for (size_t i = 0; i + 1 < path.size(); ++i) {
-      const auto& f = path[i];
-      if (!f.field || f.field->cpp_type() != FieldDescriptor::CPPTYPE_MESSAGE) return "?";
-      m = f.field->is_repeated() ? &m->GetReflection()->GetRepeatedMessage(*m, f.field, index_of(f))
-                                 : &m->GetReflection()->GetMessage(*m, f.field);
-    }
+    if (path.empty() || !path.back().field) return "?";
     const auto& leaf = path.back();
-    if (!leaf.field) return "?";
+    if (leaf.field->containing_type() != parent.GetDescriptor()) return "?";
     if (leaf.field->is_repeated()) {
-      const int n = m->GetReflection()->FieldSize(*m, leaf.field);
-      const int index = index_of(leaf);
+      const int n = parent.GetReflection()->FieldSize(parent, leaf.field);
+      const int index = second && leaf.new_index >= 0 ? leaf.new_index : leaf.index;
       if (index < 0 || index >= n) return "?";
-      return ValueText(*m, leaf.field, index);
+      return ValueText(parent, leaf.field, index);
     }
-    return ValueText(*m, leaf.field, -1);
+    return ValueText(parent, leaf.field, -1);
   }
   std::vector<std::string>* lines_;
 };

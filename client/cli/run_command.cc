@@ -314,20 +314,19 @@ Status CheckResumeMatches(const RunOptions& o, const perch::v1::SweepSpec& inter
             config::ApplyOverride(set, cfg.mutable_resolved_model(), ModelMergeOptions()));
       }
     }
-    what = "the interrupted sweep";
   }
-  for (const std::string& set : o.sets) what += " with --set " + set;
+  for (const std::string& set : o.sets) {
+    what += (what.empty() ? "--set " : " with --set ") + set;
+  }
   if (!o.model_file.empty()) what += " and --model " + o.model_file;
   const std::string diff = DescribeSweepDifferences(interrupted, given);
   if (diff.empty()) return Status::Ok();
   return Status::InvalidArgument(
-      "--resume " + o.resume_dir + ": " + what +
-      " is not the sweep interrupted there, so it cannot be continued; nothing was written. "
+      "--resume " + o.resume_dir + ": " + what + (o.sweep_file.empty() ? " changes" : " is not") +
+      " the sweep interrupted there, so it cannot be continued; nothing was written. "
       "What differs:" +
-      diff +
-      "
-Resume with that run's own sweep and settings (`perch run --resume " + o.resume_dir +
-      "`, --threads may differ), or run the new sweep with --out NEW_DIR");
+      diff + "\nResume with that run's own sweep and settings (`perch run --resume " +
+      o.resume_dir + "`, --threads may differ), or run the new sweep with --out NEW_DIR");
 }
 
 int RunSweep(const RunOptions& o) {

@@ -24,7 +24,8 @@ second_objective:
              pitch_sd: 5, samples: 400}
 constraints:
   - {figure: min_perch_normal_velocity, max: 1.0}   # m/s
-budget: {evaluations: 80, local_fraction: 0.3, fresh_seeds: 8, sensitivity_trajectories: 4}
+budget: {evaluations: 80, local_fraction: 0.3, fresh_seeds: 8, sensitivity_trajectories: 4,
+         pareto_levels: 3, pareto_evaluations: 10}
 references:
   - {name: "Fig. 11: 2x normal damping", set: [foam.normal_damping=4.2]}
   - {name: "Fig. 11: 4x tangential damping", set: [foam.tangential_damping=8.4]}

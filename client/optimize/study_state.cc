@@ -53,6 +53,15 @@ StudyJournal::StudyJournal(StudyJournal&& other) noexcept : file_(other.file_) {
   other.file_ = nullptr;
 }
 
+StudyJournal& StudyJournal::operator=(StudyJournal&& other) noexcept {
+  if (this != &other) {
+    if (file_) std::fclose(file_);
+    file_ = other.file_;
+    other.file_ = nullptr;
+  }
+  return *this;
+}
+
 StudyJournal::~StudyJournal() {
   if (file_) std::fclose(file_);
 }

@@ -31,8 +31,11 @@ class StudyJournal {
   /// `keep` (a resume), an empty journal.
   static StatusOr<StudyJournal> Open(const std::string& out_dir, const std::string& spec_file,
                                      const Problem& problem, bool keep);
+  StudyJournal() = default;  // writes nothing
   StudyJournal(StudyJournal&& other) noexcept;
-  StudyJournal& operator=(StudyJournal&&) = delete;
+  StudyJournal& operator=(StudyJournal&& other) noexcept;
+  StudyJournal(const StudyJournal&) = delete;
+  StudyJournal& operator=(const StudyJournal&) = delete;
   ~StudyJournal();
 
   /// One line, flushed.

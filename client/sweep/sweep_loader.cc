@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "client/cli/model_loading.h"
 #include "client/envelope/adaptive_sequence.h"
@@ -146,6 +148,20 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
     }
   };
   auto report = [&]() -> Status {
+    // In file order: by file, then line and column (errors without a position last).
+    auto position = [](const std::string& e) {
+      std::tuple<int, std::string, long, long> key{1, "", 0, 0};
+      const size_t c1 = e.find(':');
+      if (c1 == std::string::npos) return key;
+      char* end = nullptr;
+      const long line = std::strtol(e.c_str() + c1 + 1, &end, 10);
+      if (end == e.c_str() + c1 + 1 || *end != ':') return key;
+      const long col = std::strtol(end + 1, &end, 10);
+      return std::tuple<int, std::string, long, long>{0, e.substr(0, c1), line, col};
+    };
+    std::stable_sort(errors.begin(), errors.end(), [&](const std::string& a, const std::string& b) {
+      return position(a) < position(b);
+    });
     std::string text;
     for (const std::string& e : errors) text += (text.empty() ? "" : "\n") + e;
     if (errors.size() > 1) text += "\n(" + std::to_string(errors.size()) + " errors)";
@@ -156,14 +172,14 @@ StatusOr<perch::v1::SweepSpec> Resolve(perch::v1::SweepSpec spec, const std::str
     // A file that is not a mapping of keys gives nothing more to check.
     if (!layer.merge_errors.empty() && !layer.root.IsMap()) return report();
   }
-  // A check on a key whose YAML already had an error repeats it (a range missing the min
+  // A check on a node whose YAML already had an error repeats it (a range missing the min
   // that could not be read): it is left out.
   auto follows_key_error = [&](const std::string& path) {
     const std::string key = TopKey(path);
     for (auto it = layers.rbegin(); it != layers.rend(); ++it) {
       if (!it->root.IsMap() || !it->root[key]) continue;
       int first = 1 << 30, last = -1;
-      LineSpan(it->root[key], &first, &last);
+      LineSpan(NodeAt(it->root, path), &first, &last);
       for (const std::string& e : it->merge_errors) {
         const int line = ErrorLine(e, it->file);
         if (line >= first && line <= last) return true;

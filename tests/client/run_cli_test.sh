@@ -140,18 +140,21 @@ uncertainty:
 YAML
 "$perch" run "$tmp/many.yaml" --out "$tmp/never" 2>"$tmp/err"; rc=$?
 expect_all=1
-for want in "many.yaml:1:19: samples_per_cell: give samples_per_cell >= 1" \
+for want in "many.yaml:1:19: samples_per_cell = 0 is outside its physical range" \
             "many.yaml:2:18: normal_velocity: min must not exceed max" \
-            "many.yaml:3:30: pitch.count: count 1 takes one value" \
-            "many.yaml:4:1: .*tangential_velocty" \
-            "many.yaml:5:27: configurations\[1\]: unknown configuration 'moon'" \
+            "many.yaml:3:8: pitch: configuration 'vertical' fixes the pitch" \
+            "many.yaml:3:33: pitch.count: count 1 takes one value" \
+            "many.yaml:4:1: unknown key 'tangential_velocty'; did you mean 'tangential_velocity'" \
+            "many.yaml:5:28: configurations\[1\]: unknown configuration 'moon'" \
             "many.yaml:7:5: uncertainty\[0\]: a uniform distribution needs lower < upper" \
-            "many.yaml:8:18: uncertainty\[1\].parameter: .*foam.dampng" \
-            "many.yaml:9:.*uncertainty\[2\].sd.*abc" "(8 errors)"; do
+            "many.yaml:8:17: uncertainty\[1\].parameter: unknown parameter 'foam.dampng'" \
+            "many.yaml:9:62: uncertainty\[2\].sd = 'abc' is not a finite number" "(9 errors)"; do
   grep -q -- "$want" "$tmp/err" || { expect_all=0; echo "missing: $want"; }
 done
 [ "$rc" = 2 ] && [ "$expect_all" = 1 ] && [ ! -e "$tmp/never" ] \
-  && ok "a sweep's 8 mistakes reported together, each at file:line:col, exit 2" || { fail "many errors (rc $rc)"; cat "$tmp/err"; }
+  && [ "$(grep -c '^samples_per_cell\|many.yaml:1:' "$tmp/err")" = 1 ] \
+  && [ "$(grep -o 'many.yaml:[0-9]*' "$tmp/err" | sort -t: -k2 -n -c 2>&1)" = "" ] \
+  && ok "a sweep's 9 mistakes reported together, in file order, each at file:line:col, exit 2" || { fail "many errors (rc $rc)"; cat "$tmp/err"; }
 
 # --- Ctrl-C: stops cleanly, keeps what is done ------------------------------------------------
 cat >"$tmp/big.yaml" <<YAML

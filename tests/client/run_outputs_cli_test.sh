@@ -130,7 +130,7 @@ fi
 snapshot() { (cd "$tmp/int" && find . -type f | sort | xargs md5sum); }
 before=$(snapshot)
 "$perch" run --resume "$tmp/int" --set foam.stiffness=1 2>"$tmp/err"; rc=$?
-[ "$rc" = 2 ] && grep -q "with --set foam.stiffness=1 is not the sweep interrupted there" "$tmp/err" \
+[ "$rc" = 2 ] && grep -q "resume $tmp/int: --set foam.stiffness=1 changes the sweep interrupted there" "$tmp/err" \
   && grep -q "foam.stiffness: .* in the interrupted run, 1 now" "$tmp/err" && grep -q "nothing was written" "$tmp/err" \
   && [ "$(snapshot)" = "$before" ] \
   && ok "--resume --set of another value: refused naming the parameter and both values, nothing written" \
