@@ -71,7 +71,7 @@ struct Side {
 
 struct Row {
   int eval = 0;
-  // "start", "global", "local" (the search), or "pareto A|B|level K" (the front's scan)
+  // "start", "global", "local" (the search), or "pareto anchor|level K" (the front's scan)
   std::string phase;
   int choice = -1;
   std::vector<double> x;
@@ -81,7 +81,7 @@ struct Row {
   uint64_t trajectories_so_far = 0;  // of the whole study, this evaluation included
 };
 
-// A row of the Pareto front's scan (not a candidate for the single-objective optimum).
+// A row of the Pareto front's scan (a candidate like any other for the optimum).
 bool IsScan(const Row& r) { return r.phase.rfind("pareto", 0) == 0; }
 
 struct Fresh {
@@ -183,7 +183,7 @@ int Study::Best() const {
   int best = -1;
   for (int i = 0; i < static_cast<int>(history_.size()); ++i) {
     const Row& r = history_[static_cast<size_t>(i)];
-    if (!r.e.status.ok() || !std::isfinite(r.e.objective) || IsScan(r)) continue;
+    if (!r.e.status.ok() || !std::isfinite(r.e.objective)) continue;
     if (best < 0) {
       best = i;
       continue;
@@ -214,7 +214,7 @@ Status Study::WriteProgress() {
   csv << ",feasible,trajectories,best_so_far\n";
   double best = kNaN;
   for (const Row& r : history_) {
-    if (r.feasible && !IsScan(r) && !(r.e.objective <= best)) best = r.e.objective;
+    if (r.feasible && !(r.e.objective <= best)) best = r.e.objective;
     csv << r.eval << "," << r.phase << "," << (r.choice >= 0 ? p_.choices[r.choice] : "");
     for (double v : r.x) csv << "," << Fmt(v, 17);
     csv << "," << Fmt(r.e.objective, 17);
@@ -258,9 +258,12 @@ Status Study::WriteHistoryPlot() {
   Series best{"best feasible so far", {}, {}, true, 0, 0, 0, false};
   Series base{"base design", {}, {}, true, 0.5, 0.5, 0.5, false};
   double b = kNaN;
+  Series scan{"Pareto scan", {}, {}, false, 0.55, 0.55, 0.55, true};
   for (const Row& r : history_) {
-    if (IsScan(r)) continue;
-    Series& s = !r.feasible ? infeasible : r.phase == "local" ? polish : feasible;
+    Series& s = !r.feasible          ? infeasible
+                : IsScan(r)          ? scan
+                : r.phase == "local" ? polish
+                                     : feasible;
     s.x.push_back(r.eval);
     s.y.push_back(r.e.objective);
     if (r.feasible && !(r.e.objective <= b)) b = r.e.objective;
@@ -271,7 +274,7 @@ Status Study::WriteHistoryPlot() {
     base.x = {1.0, static_cast<double>(history_.back().eval)};
     base.y = {base_eval_.objective, base_eval_.objective};
   }
-  chart.series = {feasible, polish, infeasible, best, base};
+  chart.series = {feasible, polish, scan, infeasible, best, base};
   return WriteChart(chart, o_.out_dir + "/history.svg", o_.out_dir + "/history.png");
 }
 
@@ -756,14 +759,15 @@ StatusOr<OptimizeOutcome> Study::Run() {
     if (!stopped) KeepSearchOrder(first_row, sr);
   }
   if (stopped || history_.empty() || Best() < 0) return finish(true);
-  const Row best = history_[static_cast<size_t>(Best())];
-  const Design best_design = p_.At(best.x, best.choice);
   if (p_.spec.has_second_objective()) {
     say("Pareto front: epsilon-constraint scan, " +
         std::to_string(p_.spec.budget().pareto_levels()) + " levels");
-    PERCH_RETURN_IF_ERROR(ScanParetoFront(best));
+    PERCH_RETURN_IF_ERROR(ScanParetoFront(history_[static_cast<size_t>(Best())]));
     if (pareto_.stopped || Stopped() || !ev_.failure().ok()) return finish(true);
   }
+  // The best feasible design evaluated (a scan search may have found a better one).
+  const Row best = history_[static_cast<size_t>(Best())];
+  const Design best_design = p_.At(best.x, best.choice);
   // Sensitivity at the optimum.
   if (p_.spec.budget().sensitivity_trajectories() > 0 && !p_.names.empty()) {
     MorrisOptions mo;

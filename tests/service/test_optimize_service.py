@@ -65,7 +65,7 @@ def test(c):
               f"{f} differs between the service and in-process runs")
     strip = lambda p: [l for l in open(p) if not l.startswith("#")]
     check(strip(f"{local}/design.yaml") == strip(f"{remote}/design.yaml"), "design.yaml differs")
-    print(f"ok   optimize --service: {m['perch_sweeps_submitted_total']} sweeps on the "
+    print(f"ok   optimize --service: {int(m['perch_sweeps_submitted_total'])} sweeps on the "
           f"coordinator (up to {most} in flight at once on 2 workers), files identical to the "
           f"in-process run ({j['evaluations']} evaluations, Pareto scan included)")
 

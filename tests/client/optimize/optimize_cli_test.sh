@@ -110,7 +110,7 @@ rows = list(csv.DictReader(open(d + "/history.csv")))
 assert len(rows) == j["evaluations"], len(rows)
 search = [r for r in rows if not r["phase"].startswith("pareto")]
 assert 2 <= len(search) <= 12 and len(rows) > len(search), (len(search), len(rows))
-best = max((r for r in search if r["feasible"] == "1"), key=lambda r: float(r["objective"]))
+best = max((r for r in rows if r["feasible"] == "1"), key=lambda r: float(r["objective"]))
 assert float(best["objective"]) == j["best"]["objective"]
 assert j["best"]["objective"] >= j["base"]["objective"]  # the base is the search's first point
 g = j["fresh"]["gain"]
@@ -244,7 +244,7 @@ objective:
   kind: expected_success
   approach: {normal_velocity_mean: 2.4, normal_velocity_sd: 0.5, tangential_velocity_sd: 0.4, pitch_sd: 5, samples: 2000}
 second_objective: {kind: success_area}
-budget: {evaluations: 16, fresh_seeds: 2, sensitivity_trajectories: 1, pareto_levels: 1, pareto_evaluations: 3}
+budget: {evaluations: 16, fresh_seeds: 2, sensitivity_trajectories: 1, pareto_levels: 1, pareto_evaluations: 8}
 YAML
 "$perch" optimize "$tmp/res.yaml" --out "$tmp/res-ref" --threads 2 --quiet >/dev/null 2>&1 || fail "resume reference run"
 "$perch" optimize "$tmp/res.yaml" --out "$tmp/res" --threads 2 --quiet >"$tmp/res.out" 2>&1 &
@@ -280,13 +280,17 @@ done
   || { fail "resume (rc $rc)"; cat "$tmp/res2.out"; }
 "$perch" optimize --resume "$tmp/res" >"$tmp/res3.out" 2>&1 && grep -q "complete, nothing to resume" "$tmp/res3.out" \
   && ok "--resume of a complete study: nothing to do, exit 0" || { fail "resume complete"; cat "$tmp/res3.out"; }
-python3 - "$tmp/res-ref" <<'PY' && ok "Pareto front from the epsilon-constraint scan: A, the level and B in pareto.csv's rows or history" || fail "pareto scan rows"
+python3 - "$tmp/res-ref" <<'PY' && ok "Pareto front from an epsilon-constraint scan of its own: its searches' rows in history.csv, found_by/scan_optimum in pareto.csv" || fail "pareto scan rows"
 import csv, sys
 d = sys.argv[1]
 rows = list(csv.DictReader(open(d + "/history.csv")))
 phases = {r["phase"] for r in rows}
-assert "pareto anchor" in phases and "pareto level 1" in phases, phases
-assert "epsilon-constraint scan" in open(d + "/report.md").read()
+assert "pareto anchor" in phases, phases  # the search for the second objective's optimum B
+report = open(d + "/report.md").read()
+assert "epsilon-constraint scan" in report
+# A level between A and B is searched whenever B beats A on the second objective.
+if "| B |" in report:
+    assert "pareto level 1" in phases, phases
 front = list(csv.DictReader(open(d + "/pareto.csv")))
 assert front and {"found_by", "scan_optimum"} <= set(front[0]), front[:1]
 PY
