@@ -762,7 +762,8 @@ StatusOr<OptimizeOutcome> Study::Run() {
   if (p_.spec.has_second_objective()) {
     say("Pareto front: epsilon-constraint scan, " +
         std::to_string(p_.spec.budget().pareto_levels()) + " levels");
-    PERCH_RETURN_IF_ERROR(ScanParetoFront(history_[static_cast<size_t>(Best())]));
+    const Row optimum = history_[static_cast<size_t>(Best())];  // a copy: rows are added
+    PERCH_RETURN_IF_ERROR(ScanParetoFront(optimum));
     if (pareto_.stopped || Stopped() || !ev_.failure().ok()) return finish(true);
   }
   // The best feasible design evaluated (a scan search may have found a better one).
