@@ -13,35 +13,39 @@ const std::vector<BaseShift>& BaseShiftTable() {
       {"foam.damping",
        {"foam.normal_damping", "foam.tangential_damping"},
        0.20,
-       "",
+       false,
        "",
        "foam damping is rate-dependent and the least known of Table I (hand-cut, ages)"},
-      {"foam.stiffness", {"foam.stiffness"}, 0.12, "", "", "hand-cut foam thickness and density"},
+      {"foam.stiffness", {"foam.stiffness"}, 0.12, false, "", "hand-cut foam thickness and density"},
       {"truss.joint_friction",
        {"gripper.truss.joint_friction"},
        0.15,
-       "",
+       false,
        "",
        "joint friction depends on the assembly"},
       {"truss.collapse_stiffness",
        {"gripper.truss.collapse_stiffness"},
        0.08,
-       "",
+       false,
        "",
        "the truss spring is a stock part (+-8%)"},
       {"rebound.stiffness",
        {"rebound.stiffness"},
        0.10,
-       "",
+       false,
        "",
        "the rebound spring is a stock part"},
-      // Pads weaker than Fig. 10's by up to 2 sd of a 10% spread: limit_scale restricted to
-      // [exp(-0.2), 1]. Stronger pads have no library effect to mimic them.
+      // Pads weaker or stronger than Fig. 10's by up to 2 sd of a 10% spread: the whole
+      // limit surface times a factor in [exp(-0.2), exp(0.2)] (shear and normal together:
+      // one pad size). Weaker pads are what limit_scale models too, so the two are never
+      // stacked and within 4 AICc they are ambiguous; stronger pads have no effect to
+      // mimic them, and without this side of the shift a lab with 20-28% stronger pads
+      // had hunt_crossley named (perturbed null campaigns, 2026-12-18).
       {"pads",
        {},
        0.10,
+       true,
        "limit_scale",
-       "effects.limit_scale.scale",
        "pad capacity varies from pad to pad and with the surface's cleanliness"},
   };
   return kTable;
@@ -58,8 +62,8 @@ const BaseShift* FindBaseShift(const std::string& item) {
 bool Conflict(const std::string& a, const std::string& b) {
   const BaseShift* sa = FindBaseShift(a);
   const BaseShift* sb = FindBaseShift(b);
-  if (sa != nullptr && !sa->via_effect.empty() && sa->via_effect == b) return true;
-  if (sb != nullptr && !sb->via_effect.empty() && sb->via_effect == a) return true;
+  if (sa != nullptr && !sa->mimics.empty() && sa->mimics == b) return true;
+  if (sb != nullptr && !sb->mimics.empty() && sb->mimics == a) return true;
   return false;
 }
 

@@ -25,11 +25,12 @@ struct BaseShift {
   std::string name;                // "foam.damping": the candidate is "base:foam.damping"
   std::vector<std::string> paths;  // model fields scaled together by the factor
   double log_sd = 0;               // the lab's spread of the factor (log-normal sd)
-  /// Shifts that are an effect's parameter restricted to the lab's spread: the effect to
-  /// switch on and its field (the factor is then that field's value, <= 1); the effect
-  /// itself is not stacked on the shift (they set one field).
-  std::string via_effect;
-  std::string via_path;
+  /// The factor multiplies the whole adhesion limit surface (shear and normal capacity,
+  /// every polygon point: the lab's pads are bigger or smaller than Fig. 10's), not fields.
+  bool limit_surface = false;
+  /// The library effect the shift can stand in for, never stacked on it: within the
+  /// shift's bounds the two give the same model (limit_scale is a smaller limit surface).
+  std::string mimics;
   std::string reason;
 };
 
@@ -40,7 +41,7 @@ const std::vector<BaseShift>& BaseShiftTable();
 /// "base:foam.damping" -> its entry; nullptr for anything else (effects).
 const BaseShift* FindBaseShift(const std::string& item);
 inline bool IsBaseShift(const std::string& item) { return item.rfind(kBaseShiftPrefix, 0) == 0; }
-/// Two items that may not be stacked (a shift and the effect it goes through).
+/// Two items that may not be stacked (a shift and the effect it mimics).
 bool Conflict(const std::string& a, const std::string& b);
 
 }  // namespace perch::calibration

@@ -114,7 +114,7 @@ json ScoredJson(const Campaign& d, const Scored& s, int samples) {
 }
 
 json ComparisonJson(const Scored& s, const Comparison& c) {
-  return {{"effect", s.candidate.newest()},
+  return {{"effect", s.candidate.added()},
           {"model", s.candidate.label()},
           {"aicc_gain", c.aicc_gain},
           {"confirmed_gain", Num(c.confirmed_gain)},
@@ -135,8 +135,12 @@ struct Verdict {
   std::vector<const Scored*> rivals;  // the ambiguous step's
 };
 
-// "foam.damping x1.32" for base shift `item` of `s` (base_shifts.h).
+// "foam.damping x1.32" for base shift `item` of `s` (base_shifts.h); two shifts added by
+// one step ("base:a+base:b") give "a x1.10, b x0.90".
 std::string ShiftText(const Scored& s, const std::string& item) {
+  const size_t plus = item.find('+');
+  if (plus != std::string::npos)
+    return ShiftText(s, item.substr(0, plus)) + ", " + ShiftText(s, item.substr(plus + 1));
   const auto& ps = s.candidate.params;
   for (size_t i = 0; i < ps.size(); ++i)
     if (ps[i].name == item)
@@ -158,7 +162,7 @@ Verdict Decide(const Scored& baseline, const std::vector<Step>& steps, double al
   for (const auto& st : steps) {
     if (st.outcome != "added") continue;
     v.final = &st.tried[static_cast<size_t>(st.added)];
-    const std::string item = v.final->candidate.newest();
+    const std::string item = v.final->candidate.added();
     if (IsBaseShift(item)) {
       shifts.push_back(ShiftText(*v.final, item));
       shift_share += st.share;
@@ -173,7 +177,7 @@ Verdict Decide(const Scored& baseline, const std::vector<Step>& steps, double al
   }
   auto any_effect = [](const std::vector<const Scored*>& list) {
     return std::any_of(list.begin(), list.end(),
-                       [](const Scored* s) { return !IsBaseShift(s->candidate.newest()); });
+                       [](const Scored* s) { return !IsBaseShift(s->candidate.added()); });
   };
   std::string shift_list;
   for (const auto& t : shifts) shift_list += (shift_list.empty() ? "" : ", ") + t;
@@ -219,7 +223,7 @@ Verdict Decide(const Scored& baseline, const std::vector<Step>& steps, double al
       v.verdict = any_effect(explains) ? "ambiguous" : "base_model_off";
       v.rivals = explains;
       std::string list;
-      for (const Scored* e : explains) list += (list.empty() ? "" : ", ") + e->candidate.newest();
+      for (const Scored* e : explains) list += (list.empty() ? "" : ", ") + e->candidate.added();
       v.reason = "the baseline does not fit (bootstrap goodness-of-fit p " + p_text +
                  "): a discrepancy that " + std::to_string(explains.size()) +
                  " candidates each explain (" + list +
@@ -498,7 +502,7 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     params_json = ValuesJson(after.candidate, after.fit.values, &after.intervals);
   } else if (v.verdict == "ambiguous" || v.verdict == "base_model_off") {
     effect_json = json::array();
-    for (const Scored* r : v.rivals) effect_json.push_back(r->candidate.newest());
+    for (const Scored* r : v.rivals) effect_json.push_back(r->candidate.added());
   }
 
   // --- the model with the effects, written out ---------------------------------------------
@@ -555,7 +559,7 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     if (st.outcome == "added") {
       const Scored& a = st.tried[static_cast<size_t>(st.added)];
       share += st.share;
-      sj["added"] = a.candidate.newest();
+      sj["added"] = a.candidate.added();
       sj["share_of_discrepancy"] = st.share;
       sj["deviance"] = a.deviance;
       sj["gap"] = gap(a);
@@ -563,12 +567,12 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
     }
     if (k == 0 && !explains.empty()) {
       json e = json::array();
-      for (const Scored* x : explains) e.push_back(x->candidate.newest());
+      for (const Scored* x : explains) e.push_back(x->candidate.added());
       sj["would_explain"] = e;
     }
     if (st.outcome == "ambiguous") {
       json r = json::array();
-      for (int i : st.rivals) r.push_back(st.tried[static_cast<size_t>(i)].candidate.newest());
+      for (int i : st.rivals) r.push_back(st.tried[static_cast<size_t>(i)].candidate.added());
       sj["rivals"] = r;
     }
     steps_json.push_back(sj);

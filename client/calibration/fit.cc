@@ -55,6 +55,12 @@ std::string Candidate::label() const {
   return out;
 }
 
+std::string Candidate::added() const {
+  std::string out;
+  for (size_t i = step_begin; i < effects.size(); ++i) out += (out.empty() ? "" : "+") + effects[i];
+  return out;
+}
+
 std::vector<std::string> Candidate::named_effects() const {
   std::vector<std::string> out;
   for (const auto& e : effects)
@@ -73,13 +79,10 @@ ModelPatch Candidate::Patch(const std::vector<double>& values) const {
   ModelPatch patch;
   for (const auto& e : effects) {
     const BaseShift* shift = FindBaseShift(e);
-    if (shift == nullptr) {
-      patch.enable.push_back(e);
-    } else if (!shift->via_effect.empty()) {
-      patch.enable.push_back(shift->via_effect);
-    }
+    if (shift == nullptr) patch.enable.push_back(e);
   }
   for (size_t i = 0; i < params.size(); ++i) {
+    if (params[i].limit_surface) patch.limit_surface_factor *= values[i];
     for (const auto& path : params[i].paths)
       (params[i].factor ? patch.factors : patch.values).emplace_back(path, values[i]);
   }
@@ -113,12 +116,18 @@ Candidate EffectCandidate(const std::string& effect, const perch::v1::Model& bas
 namespace {
 
 // A base shift's one parameter: a factor within exp(+-2 sd) of the lab's spread (start 1:
-// Table I), or, through an effect, that effect's field restricted to [exp(-2 sd), 1].
+// Table I) on its fields, or on the whole limit surface (the pads).
 FreeParameter ShiftParameter(const std::string& item, const BaseShift& s) {
   const double lo = std::exp(-2 * s.log_sd), hi = std::exp(2 * s.log_sd);
-  if (!s.via_effect.empty()) return Make(item, {s.via_path}, lo, 1.0, 1.0, "1");
-  FreeParameter p = Make(item, s.paths, lo, hi, 1.0, "x Table I");
+  FreeParameter p = Make(item, s.paths, lo, hi, 1.0, s.limit_surface ? "x Fig. 10" : "x Table I");
   p.factor = true;
+  p.limit_surface = s.limit_surface;
+  // Searched in log(factor): the bounds are symmetric there, so the screening grid's middle
+  // point is the factor 1, the model the shift extends (nested), as an effect's grid holds
+  // its weak end. On a linear grid 1 was no grid point: a shift whose neighbours scored
+  // below the reference was dropped without a local search, below the model it extends
+  // (pads: -13.6 AICc on a lab with 20% stronger pads, perturbed null lab 10).
+  p.log_scale = true;
   return p;
 }
 
@@ -128,6 +137,7 @@ Candidate StackCandidate(const Candidate& on, const std::string& effect) {
   Candidate c;
   c.effects = on.effects;
   c.effects.push_back(effect);
+  c.step_begin = on.effects.size();
   c.params.assign(on.params.begin(), on.params.begin() + on.num_effect_params);
   c.newest_param = on.num_effect_params;
   if (IsBaseShift(effect)) {
@@ -152,6 +162,14 @@ Candidate StackCandidate(const Candidate& on, const std::string& effect) {
   }
   c.num_effect_params = static_cast<int>(c.params.size());
   c.params.insert(c.params.end(), on.params.begin() + on.num_effect_params, on.params.end());
+  return c;
+}
+
+Candidate StackPair(const Candidate& on, const std::string& a, const std::string& b) {
+  if (!IsBaseShift(a) || !IsBaseShift(b) || a == b)
+    throw std::invalid_argument("StackPair: two different base shifts, not " + a + ", " + b);
+  Candidate c = StackCandidate(StackCandidate(on, a), b);
+  c.step_begin = on.effects.size();
   return c;
 }
 

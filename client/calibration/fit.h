@@ -33,6 +33,8 @@ struct FreeParameter {
   /// The value is a factor on each configuration's own value of `paths` (a base shift,
   /// base_shifts.h), not the value itself.
   bool factor = false;
+  /// The value is a factor on the whole limit surface (the pads shift; paths empty).
+  bool limit_surface = false;
   double ToUnit(double v) const;
   double FromUnit(double u) const;
 };
@@ -55,6 +57,11 @@ struct Candidate {
   std::string label() const;
   /// The effect added last ("" for the baseline).
   std::string newest() const { return effects.empty() ? "" : effects.back(); }
+  /// Where the items of the step that made this candidate begin in `effects`: one item
+  /// (StackCandidate), or two base shifts tried together (StackPair).
+  size_t step_begin = 0;
+  /// Those items, "+"-joined: "hunt_crossley", "base:pads+base:truss.joint_friction".
+  std::string added() const;
   /// The library effects in it (base shifts left out), in order.
   std::vector<std::string> named_effects() const;
   /// The base shifts in it, in order.
@@ -70,6 +77,8 @@ Candidate EffectCandidate(const std::string& effect, const perch::v1::Model& bas
 /// `on` with `effect` (a library effect or a base shift "base:NAME") added: its
 /// parameters go after `on`'s effect parameters. std::invalid_argument for an unknown one.
 Candidate StackCandidate(const Candidate& on, const std::string& effect);
+/// `on` with base shifts `a` and `b` added by one step (step_begin before both).
+Candidate StackPair(const Candidate& on, const std::string& a, const std::string& b);
 /// Start values for StackCandidate(on, effect) from `on`'s fitted values: the new
 /// effect's parameters at their typical values.
 std::vector<double> StackValues(const Candidate& on, const std::vector<double>& on_values,

@@ -34,12 +34,25 @@ const char* ClassName(int cls) {
   return cls >= 0 && cls < kNumObserved ? kNames[cls] : "?";
 }
 
+void ScaleLimitSurface(double shear, double normal, perch::v1::LimitSurface* ls) {
+  if (ls->has_shear_max()) ls->set_shear_max(ls->shear_max() * shear);
+  if (ls->has_normal_max()) ls->set_normal_max(ls->normal_max() * normal);
+  for (auto& p : *ls->mutable_points()) {
+    p.set_shear(p.shear() * shear);
+    p.set_normal(p.normal() * normal);
+  }
+}
+
 Status ApplyPatch(const ModelPatch& patch, perch::v1::Model* model) {
   for (const std::string& name : patch.enable) {
     PERCH_RETURN_IF_ERROR(model::EnableEffect(name, model));
   }
   for (const auto& [path, factor] : patch.factors)
     config::SetDouble(model, path, config::GetDouble(*model, path) * factor);
+  if (patch.limit_surface_factor != 1) {
+    ScaleLimitSurface(patch.limit_surface_factor, patch.limit_surface_factor,
+                      model->mutable_gripper()->mutable_limit_surface());
+  }
   for (const auto& [path, value] : patch.values) config::SetDouble(model, path, value);
   return Status::Ok();
 }

@@ -61,10 +61,17 @@ struct ModelPatch {
   std::vector<std::string> enable;
   /// Factors on the model's own values (base shifts: base_shifts.h), applied before `values`.
   std::vector<std::pair<config::FieldPath, double>> factors;
+  /// Factor on the whole adhesion limit surface (the pads shift), applied with `factors`.
+  double limit_surface_factor = 1;
   std::vector<std::pair<config::FieldPath, double>> values;
 };
 
-/// Applies `patch` to `model` (effects switched on, factors, then values); InvalidArgument
+/// Multiplies the limit surface's shear coordinates by `shear` and its normal ones by
+/// `normal` (shear_max/normal_max of a superellipse, every point of a polygon).
+void ScaleLimitSurface(double shear, double normal, perch::v1::LimitSurface* ls);
+
+/// Applies `patch` to `model` (effects switched on, factors and the limit-surface factor,
+/// then values); InvalidArgument
 /// for an unknown effect.
 Status ApplyPatch(const ModelPatch& patch, perch::v1::Model* model);
 

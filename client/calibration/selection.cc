@@ -106,6 +106,52 @@ Comparison Selection::Compare(const Scored& s, const Scored& cur) const {
   return c;
 }
 
+StatusOr<int> Selection::TryShiftPairs(const Scored& current, Step* st) {
+  // The step's single shifts, best AICc first (st->tried is sorted).
+  std::vector<size_t> singles;
+  for (size_t i = 0; i < st->tried.size(); ++i) {
+    const Candidate& c = st->tried[i].candidate;
+    if (c.effects.size() == current.candidate.effects.size() + 1 && IsBaseShift(c.newest()) &&
+        static_cast<int>(singles.size()) < ctx_.rules.pair_shifts)
+      singles.push_back(i);
+  }
+  const size_t first = st->tried.size();
+  for (size_t x = 0; x < singles.size(); ++x) {
+    for (size_t y = x + 1; y < singles.size(); ++y) {
+      const Scored& a = st->tried[singles[x]];
+      const Scored& b = st->tried[singles[y]];
+      const Candidate c = StackPair(current.candidate, a.candidate.newest(), b.candidate.newest());
+      // Start: each shift at its own single fit, the nuisance at the better single's.
+      std::vector<double> start = StackValues(current.candidate, current.fit.values, c);
+      const size_t ia = static_cast<size_t>(current.candidate.num_effect_params);
+      start[ia] = a.fit.values[ia];
+      start[ia + 1] = b.fit.values[ia];
+      for (size_t i = ia + 2; i < start.size(); ++i) start[i] = a.fit.values[i - 1];
+      auto s = FitScored(c, start, current.fit.log_likelihood, false);
+      if (!s.ok()) return s.status();
+      st->tried.push_back(std::move(s).value());
+    }
+  }
+  int best = -1;
+  for (size_t i = first; i < st->tried.size(); ++i) {
+    Scored& s = st->tried[i];
+    if (current.aicc - s.aicc >= ctx_.rules.min_aicc_gain) {
+      PERCH_RETURN_IF_ERROR(Polish(&s));
+      PERCH_RETURN_IF_ERROR(Gof(&s));
+      PERCH_RETURN_IF_ERROR(HeldOutOf(&s, &current));
+    }
+    st->vs.push_back(Compare(s, current));
+    if (ctx_.log)
+      ctx_.log("  step pair " + s.candidate.added() + ": deviance " + Fmt("%.1f", s.deviance) +
+               ", dAICc " + Fmt("%+.1f", current.aicc - s.aicc) +
+               (st->vs.back().beats ? " (beats " + st->from + ")" : ""));
+    if (st->vs.back().beats &&
+        (best < 0 || s.aicc < st->tried[static_cast<size_t>(best)].aicc))
+      best = static_cast<int>(i);
+  }
+  return best;
+}
+
 StatusOr<std::vector<Step>> Selection::Run(const Scored& baseline) {
   std::vector<Step> steps;
   const auto& r = ctx_.rules;
@@ -229,9 +275,36 @@ StatusOr<std::vector<Step>> Selection::Run(const Scored& baseline) {
     } else {
       st.outcome = "added";
       st.added = a;
-      st.share = std::clamp((current.deviance - best.deviance) / excess, 0.0, 1.0);
-      const auto& v = st.vs[static_cast<size_t>(a)];
-      st.reason = best.candidate.newest() + " beats " + st.from + " by " +
+    }
+    // An effect about to be added meets the best pairs of shifts: a lab off in two parts.
+    const int shifts_in = static_cast<int>(current.candidate.base_shifts().size());
+    if (st.outcome == "added" && !IsBaseShift(best.candidate.newest()) &&
+        r.pair_shifts >= 2 && shifts_in + 2 <= r.max_shifts) {
+      const std::string effect = best.candidate.added();
+      const double effect_aicc = best.aicc;  // `best` is not valid once pairs are appended
+      auto pair = TryShiftPairs(current, &st);
+      if (!pair.ok()) return pair.status();
+      if (*pair >= 0) {
+        const Scored& p = st.tried[static_cast<size_t>(*pair)];
+        const double lead = (effect_aicc - p.aicc) / chat;  // > 0: the pair scores better
+        if (lead >= r.ambiguous_aicc) {
+          st.added = *pair;
+        } else if (lead > -r.ambiguous_aicc) {
+          st.outcome = "ambiguous";
+          st.added = -1;
+          st.rivals = {a, *pair};
+          st.reason = effect + " and the lab's parts " + p.candidate.added() +
+                      " (two base shifts together) both beat " + st.from + " and are within " +
+                      Fmt("%.1f", std::fabs(effect_aicc - p.aicc)) + " AICc of each other (c-hat " +
+                      Fmt("%.2f", chat) + ")";
+        }
+      }
+    }
+    if (st.outcome == "added") {
+      const Scored& chosen = st.tried[static_cast<size_t>(st.added)];
+      st.share = std::clamp((current.deviance - chosen.deviance) / excess, 0.0, 1.0);
+      const auto& v = st.vs[static_cast<size_t>(st.added)];
+      st.reason = chosen.candidate.added() + " beats " + st.from + " by " +
                   Fmt("%.1f", v.aicc_gain) + " AICc (" + Fmt("%.1f", v.confirmed_gain) +
                   " on fresh draws" +
                   (std::isfinite(v.held_out_gain)
@@ -240,7 +313,7 @@ StatusOr<std::vector<Step>> Selection::Run(const Scored& baseline) {
                   ", c-hat " + Fmt("%.2f", chat) + ")";
     }
     const bool added = st.outcome == "added";
-    if (added) current = st.tried[static_cast<size_t>(a)];
+    if (added) current = st.tried[static_cast<size_t>(st.added)];
     steps.push_back(std::move(st));
     if (!added) break;
   }

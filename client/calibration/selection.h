@@ -24,7 +24,12 @@
 // The search also stops when the current model fits (bootstrap p >= 0.01) or after three
 // added effects. Base shifts (base_shifts.h: the lab's hardware off Table I within its
 // stated spread) compete in every step like effects; one that is added is a recalibrated
-// base model the next step starts from (at most two), never a name.
+// base model the next step starts from (at most two), never a name. A lab is often off in
+// two parts at once, which no single shift covers: so before an effect is added, pairs of
+// the step's best single shifts are fitted together and judged the same way; a pair that
+// beats the effect by the ambiguity margin is added instead (two shifts in one step), one
+// within the margin makes the step `ambiguous` (perturbed null lab 10, 2026-12-24: joint
+// friction x1.36 and pads x1.2 read as hunt_crossley by 52 AICc, the pair within 4 of it).
 #pragma once
 
 #include <functional>
@@ -49,6 +54,10 @@ struct SelectionRules {
   int max_steps = 3;     // library effects added at most
   int max_shifts = 2;    // base shifts (base_shifts.h) added at most, besides
   int max_held_out = 2;  // candidates per step given the (costly) held-out refits
+  /// Before an effect is added, pairs of the best this many base shifts are fitted
+  /// together (a lab is often off in two parts at once, and greedy steps try one at a
+  /// time); 0 turns it off.
+  int pair_shifts = 3;
 };
 
 /// One fitted model and everything judged about it.
@@ -118,6 +127,10 @@ class Selection {
   /// Runs the steps from `baseline` (fitted, confirmed, tested).
   StatusOr<std::vector<Step>> Run(const Scored& baseline);
   Comparison Compare(const Scored& s, const Scored& current) const;
+  /// Fits pairs of `st`'s best single base shifts on `current` (rules.pair_shifts), appends
+  /// them to st->tried / st->vs; the index of the best (lowest AICc) that beats `current`,
+  /// or -1.
+  StatusOr<int> TryShiftPairs(const Scored& current, Step* st);
   bool can_hold_out() const { return ctx_.campaign->configurations.size() >= 2; }
   int n_trials() const { return static_cast<int>(ctx_.campaign->trials.size()); }
 

@@ -33,16 +33,6 @@ std::string TraceName(const std::string& trials_file, const std::string& target)
   return target.rfind(prefix, 0) == 0 ? target.substr(prefix.size()) : target;
 }
 
-// Multiplies the limit surface's shear (a) and normal (b) coordinates.
-void ScaleLimitSurface(double a, double b, perch::v1::LimitSurface* ls) {
-  if (ls->has_shear_max()) ls->set_shear_max(ls->shear_max() * a);
-  if (ls->has_normal_max()) ls->set_normal_max(ls->normal_max() * b);
-  for (auto& p : *ls->mutable_points()) {
-    p.set_shear(p.shear() * a);
-    p.set_normal(p.normal() * b);
-  }
-}
-
 }  // namespace
 
 const std::vector<Perturbation>& PerturbationTable() {

@@ -61,18 +61,41 @@ TEST(BaseShiftsTest, TheFactorScalesEachConfigurationsOwnValue) {
   }
 }
 
-TEST(BaseShiftsTest, PadsGoThroughLimitScaleRestrictedToTheLabsSpreadAndConflictWithIt) {
-  const perch::v1::Model base = model::PaperModel();
-  const Candidate c = StackCandidate(BaselineCandidate(base), "base:pads");
-  EXPECT_FALSE(c.params[0].factor);
+TEST(BaseShiftsTest, PadsScaleTheWholeLimitSurfaceBothWaysAndConflictWithLimitScale) {
+  // Stronger pads than Fig. 10's need a shift too: with only limit_scale (<= 1) a lab with
+  // 20-28% stronger pads had hunt_crossley named (perturbed null campaigns, 2026-12-18).
+  perch::v1::Model dry = model::PaperModel();
+  perch::v1::Model spine = model::PaperModel();
+  ASSERT_TRUE(model::ApplyGripperPreset("microspine", spine.mutable_gripper()).ok());
+  const Candidate c = StackCandidate(BaselineCandidate(dry), "base:pads");
+  EXPECT_TRUE(c.params[0].factor);
+  EXPECT_TRUE(c.params[0].limit_surface);
   EXPECT_NEAR(c.params[0].lo, std::exp(-0.2), 1e-12);
-  EXPECT_DOUBLE_EQ(c.params[0].hi, 1.0);
-  std::vector<double> values = Starts(c);
-  values[0] = 0.85;
-  perch::v1::Model patched = base;
-  ASSERT_TRUE(ApplyPatch(c.Patch(values), &patched).ok());
-  EXPECT_TRUE(patched.effects().has_limit_scale());
-  EXPECT_DOUBLE_EQ(Field(patched, "effects.limit_scale.scale"), 0.85);
+  EXPECT_NEAR(c.params[0].hi, std::exp(0.2), 1e-12);
+  for (const double f : {0.85, 1.2}) {
+    std::vector<double> values = Starts(c);
+    values[0] = f;
+    for (const perch::v1::Model* m : {&dry, &spine}) {
+      const auto& before = m->gripper().limit_surface();
+      perch::v1::Model patched = *m;
+      ASSERT_TRUE(ApplyPatch(c.Patch(values), &patched).ok());
+      const auto& after = patched.gripper().limit_surface();
+      EXPECT_EQ(patched.effects().ByteSizeLong(), m->effects().ByteSizeLong());  // no effect on
+      // Each configuration's own surface (superellipse or polygon) scaled as a whole.
+      ASSERT_EQ(after.has_shear_max(), before.has_shear_max());
+      if (before.has_shear_max()) {
+        EXPECT_NEAR(after.shear_max(), f * before.shear_max(), 1e-12);
+        EXPECT_NEAR(after.normal_max(), f * before.normal_max(), 1e-12);
+      }
+      ASSERT_EQ(after.points_size(), before.points_size());
+      for (int i = 0; i < before.points_size(); ++i) {
+        EXPECT_NEAR(after.points(i).shear(), f * before.points(i).shear(), 1e-12);
+        EXPECT_NEAR(after.points(i).normal(), f * before.points(i).normal(), 1e-12);
+      }
+      EXPECT_TRUE(before.has_shear_max() || before.points_size() > 0)
+          << "the resolved model carries its limit surface: a factor has something to scale";
+    }
+  }
   EXPECT_TRUE(Conflict("base:pads", "limit_scale"));
   EXPECT_TRUE(Conflict("limit_scale", "base:pads"));
   EXPECT_FALSE(Conflict("base:foam.damping", "hunt_crossley"));
