@@ -8,6 +8,8 @@ Campaigns come from three sources (the analyst's model is always the paper's):
   twin       `perch-twin synth --perturb S`: an independent implementation of the paper's
              model (tests/twin, its own force laws, integrator and effects) with a lab's
              parameters off: the closest to real launcher data here
+The analyst's model is given the lab's weighed vehicle mass (every lab weighs its vehicle;
+--mass-unknown withholds it); every other part of the lab stays unknown to the analyst.
 Each hides one library effect at 0.5x, 1x or 2x its typical strength, or none (null), on
 the shipped design (3 configurations x 24 conditions x 20 trials) or the small one (2 x 12 x
 10). Options: --modeless (success/failure only), --scatter-scale (launcher scatter
@@ -27,6 +29,7 @@ import argparse
 import concurrent.futures
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -43,11 +46,24 @@ OUTCOME_EFFECTS = ["pad_slip", "latch_bounce", "truss_friction", "hunt_crossley"
                    "peel_moment", "rotor_thrust", "spine_engagement"]
 
 
-def run(*args):
+def run(*args, stderr=False):
     r = subprocess.run(list(args), capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} failed ({r.returncode}): {r.stderr[-2000:]}")
-    return r.stdout
+    return (r.stdout, r.stderr) if stderr else r.stdout
+
+
+def paper_mass():
+    out = json.loads(run(os.path.join(BIN, "perch"), "params", "--json"))["parameters"]
+    return next(p["value"] for p in out if p["name"] == "body.mass")
+
+
+def weighed_mass_factor(synth_stderr):
+    """The lab's mass factor as the campaign's generator reports it ("body.mass x1.054"):
+    the one part every lab measures directly (it weighs its vehicle), so the analyst's
+    model is given it unless --mass-unknown."""
+    m = re.search(r"body\.mass x([0-9.]+)", synth_stderr)
+    return float(m.group(1)) if m else None
 
 
 def library():
@@ -87,7 +103,7 @@ def synth(case, seed, out, traces=None):
     for opt in ("scatter_scale", "trials", "missing"):
         if case.get(opt) is not None:
             args += ["--" + opt.replace("_", "-"), str(case[opt])]
-    run(*args)
+    return weighed_mass_factor(run(*args, stderr=True)[1])
 
 
 def run_case(case, seed, work, samples, threads, coverage):
@@ -95,11 +111,17 @@ def run_case(case, seed, work, samples, threads, coverage):
     d = os.path.join(work, name)
     os.makedirs(d, exist_ok=True)
     trials = os.path.join(d, "trials.csv")
-    synth(case, seed, trials, os.path.join(d, "traces") if case.get("traces") else None)
+    mass = synth(case, seed, trials, os.path.join(d, "traces") if case.get("traces") else None)
     out = os.path.join(d, "cal")
+    model = []
+    if mass is not None and not case.get("mass_unknown"):
+        with open(os.path.join(d, "weighed.yaml"), "w") as f:
+            f.write(f"# the lab weighed its vehicle\nbody:\n  mass: {paper_mass() * mass:.6g}\n")
+        model = ["--model", os.path.join(d, "weighed.yaml")]
     t0 = time.time()
     run(os.path.join(BIN, "perch"), "calibrate", "--measured", trials, "--out", out, "--quiet",
-        "--no-envelopes", "--samples", str(samples), "--threads", str(threads), "--seed", str(seed))
+        "--no-envelopes", "--samples", str(samples), "--threads", str(threads), "--seed", str(seed),
+        *model)
     seconds = time.time() - t0
     cal = json.load(open(os.path.join(out, "calibration.json")))
     named = cal["effects"] if cal["verdict"] == "named" else []
@@ -150,6 +172,7 @@ def cases_from(a, lib):
     for design in a.designs:
         for source in a.sources:
             base = {"source": source, "design": design, "modeless": a.modeless,
+                    "mass_unknown": a.mass_unknown,
                     "scatter_scale": a.scatter_scale, "trials": a.trials, "missing": a.missing,
                     "traces": a.traces and source != "twin"}
             tag = f"{source}-{design}" + ("-modeless" if a.modeless else "")
@@ -182,6 +205,9 @@ def main():
     ap.add_argument("--missing", type=float, default=None)
     ap.add_argument("--traces", action="store_true")
     ap.add_argument("--coverage", action="store_true")
+    ap.add_argument("--mass-unknown", action="store_true",
+                    help="do not give the analyst the lab's weighed mass (the default gives it: "
+                         "every lab weighs its vehicle; the other parts stay unknown)")
     ap.add_argument("--samples", type=int, default=64)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", default=None)

@@ -221,6 +221,7 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
     return ll;
   };
   int max_evaluations = options.max_evaluations;
+  std::vector<FitResult> pass_bests;  // each screening pass's best point
   // 1. Screening along the newest effect's first parameter.
   const auto screened = static_cast<size_t>(c.newest_param);
   if (options.screen && c.num_effect_params > c.newest_param) {
@@ -234,12 +235,18 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
     if (nominal != start) starts.push_back(nominal);
     const FreeParameter& p = c.params[screened];
     for (const auto& from : starts) {
+      FitResult pass_best;
       for (int i = 0; i < kScreenPoints; ++i) {
         std::vector<double> v = from;
         v[screened] = p.FromUnit(static_cast<double>(i) / (kScreenPoints - 1));
-        eval(v);
+        const double ll = eval(v);
         if (!error.ok()) return error;
+        if (ll > pass_best.log_likelihood) {
+          pass_best.log_likelihood = ll;
+          pass_best.values = v;
+        }
       }
+      pass_bests.push_back(std::move(pass_best));
     }
     start = best.values;
     // The grid includes the effect's weak end (the previous model, nested): if no point
@@ -250,11 +257,8 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
     eval(start);
     if (!error.ok()) return error;
   }
-  // 2. Subplex in the unit cube from the best point so far, restarted from the best point
-  // with a fresh simplex while a restart still gains restart_tolerance or more.
-  double step = options.initial_step;
-  for (int round = 0; max_evaluations > 0 && round <= options.max_restarts; ++round) {
-    const double before = best.log_likelihood;
+  // 2. Subplex in the unit cube from a point; the best point ever evaluated is kept.
+  auto subplex = [&](const std::vector<double>& from, double step) {
     nlopt::opt opt(nlopt::LN_SBPLX, static_cast<unsigned>(n));
     opt.set_lower_bounds(std::vector<double>(n, 0.0));
     opt.set_upper_bounds(std::vector<double>(n, 1.0));
@@ -274,7 +278,7 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
         },
         &ctx);
     std::vector<double> u(n);
-    for (size_t i = 0; i < n; ++i) u[i] = c.params[i].ToUnit(best.values[i]);
+    for (size_t i = 0; i < n; ++i) u[i] = c.params[i].ToUnit(from[i]);
     double value = 0;
     try {
       opt.optimize(u, value);
@@ -282,6 +286,22 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
       // Subplex stops with roundoff or forced-stop errors on flat objectives: the best
       // point evaluated so far is kept either way.
     }
+  };
+  // With search_each_pass, first one search from each other screening pass's best point.
+  if (options.search_each_pass && max_evaluations > 0) {
+    const std::vector<double> overall = best.values;
+    for (const FitResult& from : pass_bests) {
+      if (from.values.empty() || from.values == overall) continue;
+      subplex(from.values, options.initial_step);
+      if (!error.ok()) return error;
+    }
+  }
+  // Then from the best point, restarted from the best point with a fresh simplex while a
+  // restart still gains restart_tolerance or more.
+  double step = options.initial_step;
+  for (int round = 0; max_evaluations > 0 && round <= options.max_restarts; ++round) {
+    const double before = best.log_likelihood;
+    subplex(best.values, step);
     if (!error.ok()) return error;
     if (round > 0 && best.log_likelihood - before < options.restart_tolerance) break;
     step = std::max(0.02, step / 2);  // restarts search closer to the best point

@@ -94,6 +94,9 @@ struct FitOptions {
   int max_restarts = 3;              // local searches restarted from the best point ...
   double restart_tolerance = 0.25;   // ... until one improves the log-likelihood by less
   double initial_step = 0.08;        // in the unit cube
+  /// Also run the local search from the other screening pass's best point (nuisance at
+  /// the model's values) when it differs: two basins, the wall absorbing a part or not.
+  bool search_each_pass = false;
 };
 
 struct FitResult {

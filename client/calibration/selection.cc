@@ -10,9 +10,10 @@
 
 namespace perch::calibration {
 StatusOr<Scored> Selection::FitScored(const Candidate& c, const std::vector<double>& start,
-                                      double reference, bool screen) {
+                                      double reference, bool screen, bool search_each_pass) {
   FitOptions fo = ctx_.fit_options;
   fo.screen = screen;
+  fo.search_each_pass = search_each_pass;
   fo.screen_reference = reference;
   auto fit = ctx_.fitter->Fit(c, start, nullptr, fo);
   if (!fit.ok()) return fit.status();
@@ -111,12 +112,12 @@ StatusOr<int> Selection::TryShiftPairs(const Scored& current, Step* st) {
   std::vector<size_t> singles;
   for (size_t i = 0; i < st->tried.size(); ++i) {
     const Candidate& c = st->tried[i].candidate;
-    if (c.effects.size() == current.candidate.effects.size() + 1 && IsBaseShift(c.newest()) &&
-        static_cast<int>(singles.size()) < ctx_.rules.pair_shifts)
+    if (c.effects.size() == current.candidate.effects.size() + 1 && IsBaseShift(c.newest()))
       singles.push_back(i);
   }
   const size_t first = st->tried.size();
-  for (size_t x = 0; x < singles.size(); ++x) {
+  const size_t leaders = std::min(singles.size(), static_cast<size_t>(ctx_.rules.pair_shifts));
+  for (size_t x = 0; x < leaders; ++x) {
     for (size_t y = x + 1; y < singles.size(); ++y) {
       const Scored& a = st->tried[singles[x]];
       const Scored& b = st->tried[singles[y]];
@@ -127,7 +128,9 @@ StatusOr<int> Selection::TryShiftPairs(const Scored& current, Step* st) {
       start[ia] = a.fit.values[ia];
       start[ia + 1] = b.fit.values[ia];
       for (size_t i = ia + 2; i < start.size(); ++i) start[i] = a.fit.values[i - 1];
-      auto s = FitScored(c, start, current.fit.log_likelihood, false);
+      // Screened along the second shift (the leader at its single fit): one part alone may
+      // gain nothing (the wall nuisance absorbs it) and a local search from 1 stays there.
+      auto s = FitScored(c, start, current.fit.log_likelihood, true, /*search_each_pass=*/true);
       if (!s.ok()) return s.status();
       st->tried.push_back(std::move(s).value());
     }
@@ -145,8 +148,7 @@ StatusOr<int> Selection::TryShiftPairs(const Scored& current, Step* st) {
       ctx_.log("  step pair " + s.candidate.added() + ": deviance " + Fmt("%.1f", s.deviance) +
                ", dAICc " + Fmt("%+.1f", current.aicc - s.aicc) +
                (st->vs.back().beats ? " (beats " + st->from + ")" : ""));
-    if (st->vs.back().beats &&
-        (best < 0 || s.aicc < st->tried[static_cast<size_t>(best)].aicc))
+    if (st->vs.back().beats && (best < 0 || s.aicc < st->tried[static_cast<size_t>(best)].aicc))
       best = static_cast<int>(i);
   }
   return best;
@@ -278,8 +280,8 @@ StatusOr<std::vector<Step>> Selection::Run(const Scored& baseline) {
     }
     // An effect about to be added meets the best pairs of shifts: a lab off in two parts.
     const int shifts_in = static_cast<int>(current.candidate.base_shifts().size());
-    if (st.outcome == "added" && !IsBaseShift(best.candidate.newest()) &&
-        r.pair_shifts >= 2 && shifts_in + 2 <= r.max_shifts) {
+    if (st.outcome == "added" && !IsBaseShift(best.candidate.newest()) && r.pair_shifts >= 2 &&
+        shifts_in + 2 <= r.max_shifts) {
       const std::string effect = best.candidate.added();
       const double effect_aicc = best.aicc;  // `best` is not valid once pairs are appended
       auto pair = TryShiftPairs(current, &st);

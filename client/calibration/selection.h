@@ -54,10 +54,10 @@ struct SelectionRules {
   int max_steps = 3;     // library effects added at most
   int max_shifts = 2;    // base shifts (base_shifts.h) added at most, besides
   int max_held_out = 2;  // candidates per step given the (costly) held-out refits
-  /// Before an effect is added, pairs of the best this many base shifts are fitted
-  /// together (a lab is often off in two parts at once, and greedy steps try one at a
-  /// time); 0 turns it off.
-  int pair_shifts = 3;
+  /// Before an effect is added, each of the step's best this many single base shifts is
+  /// fitted together with every other shift (a lab is often off in two parts at once, and
+  /// one part alone may gain nothing: lab 10's pads); 0 turns it off.
+  int pair_shifts = 2;
 };
 
 /// One fitted model and everything judged about it.
@@ -117,7 +117,7 @@ class Selection {
   explicit Selection(SelectionContext ctx) : ctx_(std::move(ctx)) {}
   /// Fits, confirms and tests `c` from `start` (screened against `reference`).
   StatusOr<Scored> FitScored(const Candidate& c, const std::vector<double>& start, double reference,
-                             bool screen);
+                             bool screen, bool search_each_pass = false);
   /// Continues the search of `s` to convergence (polish_options; idempotent).
   Status Polish(Scored* s);
   /// Re-scores on the pool, the bootstrap test and the trend test (idempotent).
@@ -127,7 +127,8 @@ class Selection {
   /// Runs the steps from `baseline` (fitted, confirmed, tested).
   StatusOr<std::vector<Step>> Run(const Scored& baseline);
   Comparison Compare(const Scored& s, const Scored& current) const;
-  /// Fits pairs of `st`'s best single base shifts on `current` (rules.pair_shifts), appends
+  /// Fits `st`'s best single base shifts (rules.pair_shifts) paired with every other one on
+  /// `current`, appends
   /// them to st->tried / st->vs; the index of the best (lowest AICc) that beats `current`,
   /// or -1.
   StatusOr<int> TryShiftPairs(const Scored& current, Step* st);

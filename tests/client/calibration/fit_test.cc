@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "client/calibration/base_shifts.h"
 #include "worker/model/paper_parameters.h"
 
 namespace perch::calibration {
@@ -138,6 +139,81 @@ TEST(FitTest, FitsConvergeAnotherSeedsOptimumDoesNotImprove) {
   auto again = fa.Fit(c, xb->values, nullptr, fo);
   ASSERT_TRUE(again.ok());
   EXPECT_LE(again->log_likelihood, xa->log_likelihood + 1.0);
+}
+
+// A base shift's factor is searched in log space, so its screening grid's middle point is
+// the factor 1: the shift never scores below the model it extends (nested), even where its
+// neighbours score worse. On a linear grid 1 was no grid point, and a lab whose wall the
+// baseline had already fitted saw base:pads 13.6 AICc below the baseline (perturbed lab 10).
+TEST(FitTest, AShiftNeverScoresBelowTheModelItExtends) {
+  const std::vector<Condition> conditions =
+      VerticalGrid({1.0, 1.6, 2.2, 2.6, 3.0, 3.4}, {0.0, 0.5});
+  const perch::v1::LauncherScatter scatter = LauncherScatter();
+  perch::v1::Model lab = model::PaperModel();
+  lab.mutable_wall()->set_stiffness(lab.wall().stiffness() * 0.6);  // the baseline fits it
+  const Candidate base = BaselineCandidate(model::PaperModel());
+  Predictor data({lab}, conditions, scatter, 31, 40, 2);
+  auto observed = data.Predict(base.Patch({lab.wall().stiffness(), lab.wall().normal_damping()}));
+  ASSERT_TRUE(observed.ok());
+  Predictor model({model::PaperModel()}, conditions, scatter, 32, 32, 2);
+  Fitter fitter(&model, &*observed);
+  FitOptions fo;
+  auto b = fitter.Fit(base, Starts(base), nullptr, fo);
+  ASSERT_TRUE(b.ok());
+  for (const char* shift : {"base:pads", "base:foam.damping", "base:truss.joint_friction"}) {
+    const Candidate c = StackCandidate(base, shift);
+    EXPECT_NEAR(c.params[0].FromUnit(0.5), 1.0, 1e-12) << shift;
+    FitOptions so = fo;
+    so.screen_reference = b->log_likelihood;
+    auto f = fitter.Fit(c, StackValues(base, b->values, c), nullptr, so);
+    ASSERT_TRUE(f.ok());
+    EXPECT_GE(f->log_likelihood, b->log_likelihood - 1e-9) << shift;
+  }
+}
+
+// Two parts off at once (joint friction x1.35, pads x1.2, wall x0.65 as perturbed lab 10):
+// each shift alone gains little
+// once the wall nuisance has absorbed what it can, but the pair, screened along its second
+// shift and searched from both screening passes' best points (search_each_pass), finds the
+// lab. Data from Perch's own model here: this checks the search, not the naming (the
+// calibration study names on the independent twin).
+TEST(FitTest, APairOfShiftsFindsALabOffInTwoParts) {
+  const std::vector<Condition> conditions =
+      VerticalGrid({0.5, 0.8, 1.2, 1.8, 2.4, 3.0, 3.6}, {0.0, 0.6});
+  const perch::v1::LauncherScatter scatter = LauncherScatter();
+  const Candidate base = BaselineCandidate(model::PaperModel());
+  const Candidate pair = StackPair(base, "base:truss.joint_friction", "base:pads");
+  EXPECT_EQ(pair.added(), "base:truss.joint_friction+base:pads");
+  EXPECT_EQ(pair.base_shifts().size(), 2u);
+  EXPECT_TRUE(pair.named_effects().empty());
+  EXPECT_THROW(StackPair(base, "base:pads", "base:pads"), std::invalid_argument);
+  EXPECT_THROW(StackPair(base, "base:pads", "hunt_crossley"), std::invalid_argument);
+  std::vector<double> truth = Starts(pair);
+  truth[0] = 1.35;
+  truth[1] = 1.2;
+  truth[2] *= 0.65;  // and a softer wall: the baseline's wall then mimics part of it
+  Predictor data({model::PaperModel()}, conditions, scatter, 41, 60, 2);
+  auto observed = data.Predict(pair.Patch(truth));
+  ASSERT_TRUE(observed.ok());
+  Predictor model({model::PaperModel()}, conditions, scatter, 42, 32, 2);
+  Fitter fitter(&model, &*observed);
+  FitOptions fo;
+  auto b = fitter.Fit(base, Starts(base), nullptr, fo);
+  ASSERT_TRUE(b.ok());
+  const Candidate jf = StackCandidate(base, "base:truss.joint_friction");
+  FitOptions so = fo;
+  so.screen_reference = b->log_likelihood;
+  auto one = fitter.Fit(jf, StackValues(base, b->values, jf), nullptr, so);
+  ASSERT_TRUE(one.ok());
+  std::vector<double> start = StackValues(base, b->values, pair);
+  start[0] = one->values[0];
+  for (size_t i = 2; i < start.size(); ++i) start[i] = one->values[i - 1];
+  so.search_each_pass = true;
+  auto two = fitter.Fit(pair, start, nullptr, so);
+  ASSERT_TRUE(two.ok());
+  EXPECT_NEAR(two->values[0], 1.35, 0.08);
+  EXPECT_NEAR(two->values[1], 1.2, 0.06);
+  EXPECT_GT(two->log_likelihood, one->log_likelihood + 5);
 }
 
 }  // namespace
