@@ -10,10 +10,12 @@ configure_file(${CMAKE_BINARY_DIR}/generated/service_default_config.h.in
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
              ${CMAKE_SOURCE_DIR}/deploy/cyclonedds/loopback.xml)
 
-add_library(perch_transport STATIC transport/dds_bus.cc)
+# OpenSSL (libcrypto): the common name of a DDS Security identity (transport/dds_identity.cc).
+find_package(OpenSSL REQUIRED)
+add_library(perch_transport STATIC transport/dds_bus.cc transport/dds_identity.cc)
 target_include_directories(perch_transport PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(perch_transport PUBLIC perch_proto perch_common perch_dds_types
-                      CycloneDDS::ddsc Threads::Threads)
+                      CycloneDDS::ddsc Threads::Threads OpenSSL::Crypto)
 
 add_library(perch_store STATIC store/store.cc)
 target_include_directories(perch_store PUBLIC ${CMAKE_SOURCE_DIR})

@@ -17,7 +17,8 @@
 #     Issues (or re-issues: renewal, new key) one identity of ROLE (coordinator, worker,
 #     client) with the existing CA. --not-before/--not-after set the certificate's validity
 #     (e.g. an already expired one for a test); --publish/--subscribe replace the role's
-#     topics (e.g. a worker that may not publish results; "topic@pattern" for partitions).
+#     topics (e.g. a worker that may not publish results; "topic@pattern" for partitions,
+#     "{name}" in a pattern stands for NAME: perch_assignments@w/{name}/*).
 #
 #   deploy/security/make-lab-pki.sh OUTDIR --revoke NAME
 #     Revokes NAME's certificate and rewrites OUTDIR/ca/crl.pem and every identity's copy.
@@ -33,7 +34,7 @@ die() { echo "make-lab-pki.sh: $*" >&2; exit 2; }
 here=$(cd "$(dirname "$0")" && pwd)
 
 [[ $# -ge 1 ]] || die "usage: make-lab-pki.sh OUTDIR [options] (see the header of this script)"
-if [[ $1 == -h || $1 == --help ]]; then sed -n '2,28p' "$0"; exit 0; fi
+if [[ $1 == -h || $1 == --help ]]; then sed -n '2,29p' "$0"; exit 0; fi
 out=$1; shift
 [[ $out != -* ]] || die "the first argument is the output directory"
 
@@ -75,7 +76,7 @@ while [[ $# -gt 0 ]]; do
     --not-after) not_after=$2; shift 2 ;;
     --publish) publish=$2; custom_topics=1; shift 2 ;;
     --subscribe) subscribe=$2; custom_topics=1; shift 2 ;;
-    -h|--help) sed -n '2,28p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,29p' "$0"; exit 0 ;;
     *) die "unknown option $1 (see --help)" ;;
   esac
 done
@@ -228,18 +229,22 @@ fi
 # --- identities --------------------------------------------------------------------------
 # The topics of service/transport/dds_bus.cc (kTopics) and who uses them (PROTOCOL.md).
 # "name@pattern" is granted in the partitions matching pattern only, a plain name in the
-# default partition only. The coordinator sends assignments in partitions w-<worker id>.
-role_publish() {
+# default partition only. Each worker has partitions of its own, named after its identity
+# (the certificate's CN): it reads its assignments in w/NAME/<worker id> and writes its
+# results in r/NAME/<worker id>, and no other identity may do either ('/' cannot occur in a
+# name, so w/NAME/* matches no other identity's partitions). The coordinator writes
+# assignments in w/* and reads results in r/*.
+role_publish() {  # role_publish ROLE NAME
   case $1 in
-    coordinator) echo "perch_coordinator perch_sweeps perch_assignments@w-* perch_replies" ;;
-    worker) echo "perch_worker_status perch_results" ;;
+    coordinator) echo "perch_coordinator perch_sweeps perch_assignments@w/* perch_replies" ;;
+    worker) echo "perch_worker_status perch_results@r/$2/*" ;;
     client) echo "perch_requests" ;;
   esac
 }
-role_subscribe() {
+role_subscribe() {  # role_subscribe ROLE NAME
   case $1 in
-    coordinator) echo "perch_worker_status perch_results perch_requests" ;;
-    worker) echo "perch_coordinator perch_sweeps perch_assignments@w-*" ;;
+    coordinator) echo "perch_worker_status perch_results@r/* perch_requests" ;;
+    worker) echo "perch_coordinator perch_sweeps perch_assignments@w/$2/*" ;;
     client) echo "perch_replies" ;;
   esac
 }
@@ -272,8 +277,9 @@ issue() {  # issue ROLE NAME
   case $role in coordinator|worker|client) ;; *) die "unknown role '$role' (coordinator, worker, client)" ;; esac
   dir="$out/identities/$name"
   mkdir -p "$dir"
-  pub=$(role_publish "$role") sub=$(role_subscribe "$role")
-  if [[ $custom_topics == 1 ]]; then pub=$publish sub=$subscribe; fi
+  pub=$(role_publish "$role" "$name") sub=$(role_subscribe "$role" "$name")
+  # Custom topics: "{name}" stands for NAME (e.g. perch_assignments@w/{name}/*).
+  if [[ $custom_topics == 1 ]]; then pub=${publish//\{name\}/$name} sub=${subscribe//\{name\}/$name}; fi
 
   # Key and certificate (EC P-256: the builtin PKI-DH plugin takes it, and RSA-2048).
   # Valid from an hour ago, so that a host whose clock is a little behind accepts it.

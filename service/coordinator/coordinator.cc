@@ -144,6 +144,7 @@ void Coordinator::Step(int timeout_ms) {
   for (const Message& m : inbox_) Handle(m);
   CheckTimeouts(now);
   FlushResults(now);
+  CloseIdleResults(now);
   if (store_ok_) Schedule(now);
   if (store_ok_ && store_->in_transaction()) {
     if (Status st = store_->Commit(); !st.ok()) SetStoreError(st);

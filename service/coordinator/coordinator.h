@@ -142,6 +142,8 @@ class Coordinator {
     // The DDS participant whose status first announced this worker (Message::participant):
     // only it may speak for the worker afterwards.
     uint64_t participant = 0;
+    // Its results reader (partition ResultPartition(id, identity)) exists.
+    bool results_open = false;
   };
   struct Pending {  // a validated result waiting for the store
     perch::v1::JobResult result;
@@ -151,6 +153,11 @@ class Coordinator {
   void Handle(const Message& m);
   void HandleWorkerStatus(const Message& m);
   void HandleResult(const Message& m);
+  /// Creates worker `id`'s results reader, in the partition named after it (and its
+  /// identity): a result read there is that worker's, whatever its payload says.
+  void OpenResults(uint64_t id, WorkerState& w);
+  /// Deletes the results readers of workers lost more than a minute ago.
+  void CloseIdleResults(int64_t now);
   void HandleRequest(const Message& m);
   perch::v1::ClientReply Execute(const perch::v1::ClientRequest& req);
   void Reject(const std::string& reason);
@@ -188,6 +195,7 @@ class Coordinator {
   int64_t next_deadline_scan_ms_ = 0;
   uint64_t last_rate_jobs_ = 0;
   std::vector<Message> inbox_;
+  std::map<std::string, uint64_t> result_partitions_;  // results reader's partition -> worker
   std::set<uint64_t> forged_logged_;  // participants whose forged results were logged
   std::set<uint64_t> bench_logged_;   // --bench-null-jobs workers whose refusal was logged
   // The last reply to each recent client, so a repeated request (same id) is answered

@@ -178,8 +178,8 @@ int main(int argc, char** argv) {
   bo.domain = perch::service::ResolveDomain(domain);
   bo.config_xml = *config;
   bo.sender_id = perch::service::RandomId();
+  // Results are read per worker, in its own partition (Coordinator::OpenResults).
   bo.subscriptions = {{perch::service::Topic::kWorkerStatus, ""},
-                      {perch::service::Topic::kResults, ""},
                       {perch::service::Topic::kRequests, ""}};
   auto bus = perch::service::CreateDdsBus(bo);
   if (!bus.ok()) {

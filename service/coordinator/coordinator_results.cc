@@ -14,15 +14,24 @@ void Coordinator::HandleResult(const Message& m) {
     Reject("malformed_result");
     return;
   }
-  // A result in a known worker's name must come from that worker's participant (anyone on
-  // a plain domain can read its assignments and copy them into a result).
-  if (auto w = workers_.find(r.worker_id()); w != workers_.end() && !WrittenBy(m, w->second)) {
+  // The worker is the one whose results partition the result was read in (under DDS
+  // Security only that worker's identity may write there), never what the payload says.
+  auto from = result_partitions_.find(m.partition);
+  if (from == result_partitions_.end()) {
+    Reject("unknown_partition");  // a reader closed a moment ago
+    return;
+  }
+  const uint64_t worker = from->second;
+  // And on a plain domain, where anyone can write in any partition (and copy a worker's
+  // assignments into a result), it must come from that worker's own participant.
+  if (auto w = workers_.find(worker);
+      w == workers_.end() || r.worker_id() != worker || !WrittenBy(m, w->second)) {
     Reject("forged_result");
     if (forged_logged_.size() < 1024 && forged_logged_.insert(m.participant).second) {
       spdlog::warn(
-          "a result in the name of worker {} ({}) came from another participant "
-          "({:016x}): refused, and so is every such result (forged_result)",
-          w->second.status.name(), HexId(r.worker_id()), m.participant);
+          "a result in partition {} (worker {}) came from another participant ({:016x}) or "
+          "named worker {}: refused, and so is every such result (forged_result)",
+          m.partition, HexId(worker), m.participant, HexId(r.worker_id()));
     }
     return;
   }
@@ -53,9 +62,9 @@ void Coordinator::HandleResult(const Message& m) {
   }
   // Only the worker holding the latest attempt may deliver it (or, if the job was put back
   // in the queue and not yet re-issued, the worker of that latest attempt).
-  const bool holder = j.worker != 0 && r.worker_id() == j.worker && r.attempt() == j.attempt;
+  const bool holder = j.worker != 0 && worker == j.worker && r.attempt() == j.attempt;
   const bool returned =
-      j.worker == 0 && j.attempt > 0 && r.worker_id() == j.last_worker && r.attempt() == j.attempt;
+      j.worker == 0 && j.attempt > 0 && worker == j.last_worker && r.attempt() == j.attempt;
   if (!holder && !returned) {
     Reject("not_assigned");
     return;
@@ -82,6 +91,30 @@ void Coordinator::HandleResult(const Message& m) {
   }
   j.storing = true;
   accepted_.push_back({std::move(r), it->second, jt->second});
+}
+
+void Coordinator::OpenResults(uint64_t id, WorkerState& w) {
+  const std::string partition = ResultPartition(id, w.status.identity());
+  if (Status st = bus_->Subscribe({Topic::kResults, partition}); !st.ok()) {
+    // Under DDS Security: the coordinator's permissions lack perch_results in r/* (an
+    // identity of the wrong role or an old PKI). The worker gets no work.
+    spdlog::error("cannot read the results of worker {} ({}): {}", w.status.name(), HexId(id),
+                  st.message());
+    return;
+  }
+  result_partitions_[partition] = id;
+  w.results_open = true;
+}
+
+void Coordinator::CloseIdleResults(int64_t now) {
+  for (auto& [id, w] : workers_) {
+    if (w.results_open && !w.alive && now - w.last_heard_ms > 60000) {
+      const std::string partition = ResultPartition(id, w.status.identity());
+      bus_->Unsubscribe({Topic::kResults, partition});
+      result_partitions_.erase(partition);
+      w.results_open = false;
+    }
+  }
 }
 
 void Coordinator::FlushResults(int64_t now) {

@@ -17,13 +17,15 @@ void Coordinator::HandleWorkerStatus(const Message& m) {
   perch::v1::WorkerStatus status;
   if (m.kind != perch::v1::WorkerStatus::descriptor()->full_name() ||
       !status.ParseFromString(m.payload) || status.worker_id() == 0 ||
-      status.worker_id() != m.key || status.threads() <= 0 || status.threads() > 4096) {
+      status.worker_id() != m.key || status.threads() <= 0 || status.threads() > 4096 ||
+      (!status.identity().empty() && !ValidIdentityName(status.identity()))) {
     Reject("malformed_worker_status");
     return;
   }
   if (auto known = workers_.find(status.worker_id());
       m.sender != m.key || (known != workers_.end() && known->second.participant != 0 &&
-                            known->second.participant != m.participant)) {
+                            (known->second.participant != m.participant ||
+                             known->second.status.identity() != status.identity()))) {
     // Another participant claims a worker id already bound to one (or the frame's sender
     // is not the worker it describes): an impostor, not a status.
     Reject("forged_worker_status");
@@ -47,6 +49,7 @@ void Coordinator::HandleWorkerStatus(const Message& m) {
                  status.threads(), w.last_heard_ms ? "is back" : "joined");
   }
   w.status = status;
+  if (!w.results_open) OpenResults(status.worker_id(), w);
   w.alive = true;
   w.last_heard_ms = clock_->NowMs();
   if (w.rate == 0) w.rate = status.trajectories_per_second();
@@ -128,8 +131,8 @@ void Coordinator::Schedule(int64_t now) {
     best_rate_per_thread = std::max(best_rate_per_thread, w.rate / std::max(1, w.status.threads()));
   }
   for (auto& [id, w] : workers_) {
-    if (!w.alive || (w.suspect && healthy)) continue;
-    const std::string partition = WorkerPartition(id);
+    if (!w.alive || !w.results_open || (w.suspect && healthy)) continue;
+    const std::string partition = WorkerPartition(id, w.status.identity());
     if (!w.reachable) {
       w.reachable = bus_->WaitForReader(Topic::kAssignments, partition, 0);
       if (!w.reachable) continue;

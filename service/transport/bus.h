@@ -41,6 +41,10 @@ struct Message {
   uint64_t participant = 0;
   std::string kind;
   std::string payload;
+  /// The partition of the reader that took it ("" = default). With DDS Security only the
+  /// identities the permissions allow can write in a partition: the coordinator takes a
+  /// result's worker from it (PROTOCOL.md, "Partitions").
+  std::string partition;
   /// False for an instance that lost all its writers (e.g. a worker whose liveliness
   /// lease expired); payload is then empty.
   bool alive = true;
@@ -72,6 +76,11 @@ class Bus {
   /// waiting up to `timeout_ms` (creates the writer if needed).
   virtual bool WaitForReader(Topic topic, const std::string& partition, int timeout_ms) = 0;
   virtual BusCounters counters() const = 0;
+  /// Adds a reader (e.g. the coordinator's reader of one worker's results). Same thread as
+  /// Receive(). Fails with Cyclone's error, e.g. when DDS Security does not allow it.
+  virtual Status Subscribe(const Subscription& s) = 0;
+  /// Deletes the reader Subscribe() added (no-op if there is none).
+  virtual void Unsubscribe(const Subscription& s) = 0;
 
   /// Serialises and publishes a Protobuf message (kind = its full type name).
   Status PublishMessage(Topic topic, uint64_t key, const google::protobuf::MessageLite& m,
@@ -102,8 +111,17 @@ uint32_t ResolveDomain(int flag);
 /// A worker or client id as written in logs, partitions and the store: 16 lower-case hex digits.
 std::string HexId(uint64_t id);
 
-/// Partition of a worker's assignments.
-std::string WorkerPartition(uint64_t worker_id);
+/// Partition of a worker's assignments: "w-<hex id>" on a plain domain, and under DDS
+/// Security "w/<identity>/<hex id>", identity being the common name of the worker's
+/// certificate (its permissions grant only "w/<identity>/*").
+std::string WorkerPartition(uint64_t worker_id, const std::string& identity = "");
+
+/// Partition a worker writes its results in: "r-<hex id>", or "r/<identity>/<hex id>".
+std::string ResultPartition(uint64_t worker_id, const std::string& identity = "");
+
+/// True if `name` can be an identity in partition names (what make-lab-pki.sh issues:
+/// letters, digits, '.', '_', '-', starting with a letter or digit; at most 64).
+bool ValidIdentityName(const std::string& name);
 
 /// A random 64-bit id (process ids for workers and clients).
 uint64_t RandomId();

@@ -2,6 +2,7 @@
 #include <dds/dds.h>
 
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -103,36 +104,7 @@ class DdsBus final : public Bus {
     waitset_ = dds_create_waitset(participant_);
     if (waitset_ < 0) return Status::Unavailable("DDS waitset: " + RetcodeText(waitset_));
     for (const Subscription& s : o.subscriptions) {
-      const TopicSpec& spec = kTopics[static_cast<int>(s.topic)];
-      dds_qos_t* sq = dds_create_qos();
-      if (!s.partition.empty()) dds_qset_partition1(sq, s.partition.c_str());
-      const dds_entity_t topic = TopicEntity(s.topic);
-      if (topic < 0) {
-        dds_delete_qos(sq);
-        return Status::Unavailable(
-            std::string("DDS reader on ") + spec.name + " (its topic): " + RetcodeText(topic) +
-            SecurityHint(topic, std::string("allow subscribe on ") + spec.name +
-                                    PartitionText(s.partition) + ", no rule even names the topic"));
-      }
-      const dds_entity_t sub = dds_create_subscriber(participant_, sq, nullptr);
-      dds_delete_qos(sq);
-      if (sub < 0) return Status::Unavailable("DDS subscriber: " + RetcodeText(sub));
-      dds_qos_t* rq = MakeQos(spec, false);
-      const dds_entity_t reader = dds_create_reader(sub, topic, rq, nullptr);
-      dds_delete_qos(rq);
-      if (reader < 0) {
-        return Status::Unavailable(
-            std::string("DDS reader on ") + spec.name + ": " + RetcodeText(reader) +
-            SecurityHint(reader, std::string("allow subscribe on ") + spec.name +
-                                     PartitionText(s.partition)));
-      }
-      // Incompatible QoS silently does not match: count it.
-      dds_set_status_mask(reader, DDS_REQUESTED_INCOMPATIBLE_QOS_STATUS);
-      const dds_entity_t cond = dds_create_readcondition(reader, DDS_ANY_STATE);
-      if (cond < 0 || dds_waitset_attach(waitset_, cond, reader) < 0) {
-        return Status::Unavailable("DDS read condition failed");
-      }
-      readers_.push_back({s.topic, reader});
+      if (Status st = Subscribe(s); !st.ok()) return st;
     }
     return Status::Ok();
   }
@@ -182,6 +154,7 @@ class DdsBus final : public Bus {
           Message m;
           m.topic = r.topic;
           m.key = f->key;
+          m.partition = r.partition;
           if (infos[i].valid_data) {
             m.sender = f->sender;
             m.participant = ParticipantOf(r.reader, infos[i].publication_handle);
@@ -218,10 +191,66 @@ class DdsBus final : public Bus {
 
   BusCounters counters() const override { return counters_; }
 
+  Status Subscribe(const Subscription& s) override {
+    for (const auto& r : readers_) {
+      if (r.topic == s.topic && r.partition == s.partition) return Status::Ok();
+    }
+    const TopicSpec& spec = kTopics[static_cast<int>(s.topic)];
+    dds_entity_t topic = 0;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      topic = TopicEntity(s.topic);
+    }
+    if (topic < 0) {
+      return Status::Unavailable(
+          std::string("DDS reader on ") + spec.name + " (its topic): " + RetcodeText(topic) +
+          SecurityHint(topic, std::string("allow subscribe on ") + spec.name +
+                                  PartitionText(s.partition) + ", no rule even names the topic"));
+    }
+    dds_qos_t* sq = dds_create_qos();
+    if (!s.partition.empty()) dds_qset_partition1(sq, s.partition.c_str());
+    const dds_entity_t sub = dds_create_subscriber(participant_, sq, nullptr);
+    dds_delete_qos(sq);
+    if (sub < 0) return Status::Unavailable("DDS subscriber: " + RetcodeText(sub));
+    dds_qos_t* rq = MakeQos(spec, false);
+    const dds_entity_t reader = dds_create_reader(sub, topic, rq, nullptr);
+    dds_delete_qos(rq);
+    if (reader < 0) {
+      dds_delete(sub);
+      return Status::Unavailable(std::string("DDS reader on ") + spec.name +
+                                 PartitionText(s.partition) + ": " + RetcodeText(reader) +
+                                 SecurityHint(reader, std::string("allow subscribe on ") +
+                                                          spec.name + PartitionText(s.partition)));
+    }
+    // Incompatible QoS silently does not match: count it.
+    dds_set_status_mask(reader, DDS_REQUESTED_INCOMPATIBLE_QOS_STATUS);
+    const dds_entity_t cond = dds_create_readcondition(reader, DDS_ANY_STATE);
+    if (cond < 0 || dds_waitset_attach(waitset_, cond, reader) < 0) {
+      dds_delete(sub);
+      return Status::Unavailable("DDS read condition failed");
+    }
+    readers_.push_back({s.topic, s.partition, sub, reader, cond});
+    return Status::Ok();
+  }
+
+  void Unsubscribe(const Subscription& s) override {
+    for (auto it = readers_.begin(); it != readers_.end(); ++it) {
+      if (it->topic == s.topic && it->partition == s.partition) {
+        dds_waitset_detach(waitset_, it->cond);
+        dds_delete(it->subscriber);  // and its reader and read condition
+        readers_.erase(it);
+        return;
+      }
+    }
+  }
+
  private:
   struct ReaderEntry {
     Topic topic;
+    std::string partition;
+    dds_entity_t subscriber;
     dds_entity_t reader;
+    dds_entity_t cond;
   };
 
   Status Writer(Topic topic, const std::string& partition, dds_entity_t* out) {
@@ -258,9 +287,11 @@ class DdsBus final : public Bus {
     *out = w;
     // With DDS Security a new writer matches readers it already knows only after the crypto
     // tokens of both endpoints were exchanged (a round trip); a volatile sample written
-    // before that is lost (e.g. a worker's first results). Wait for the first match, a
-    // bounded time: no reader at all just means nobody listens yet.
-    if (secured_ && !spec.transient_local) {
+    // before that is lost (e.g. a worker's first results). The same holds on a plain domain
+    // for a partition whose reader was created a moment ago (the coordinator's reader of
+    // this worker's results). Wait for the first match, a bounded time: no reader at all
+    // just means nobody listens yet.
+    if ((secured_ || !partition.empty()) && !spec.transient_local) {
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
       dds_publication_matched_status_t st{};
       while ((dds_get_publication_matched_status(w, &st) != 0 || st.current_count == 0) &&
@@ -387,7 +418,32 @@ std::string HexId(uint64_t id) {
   return buf;
 }
 
-std::string WorkerPartition(uint64_t worker_id) { return "w-" + HexId(worker_id); }
+namespace {
+std::string Partition(char kind, uint64_t id, const std::string& identity) {
+  if (identity.empty()) return std::string(1, kind) + "-" + HexId(id);
+  return std::string(1, kind) + "/" + identity + "/" + HexId(id);
+}
+}  // namespace
+
+std::string WorkerPartition(uint64_t worker_id, const std::string& identity) {
+  return Partition('w', worker_id, identity);
+}
+
+std::string ResultPartition(uint64_t worker_id, const std::string& identity) {
+  return Partition('r', worker_id, identity);
+}
+
+bool ValidIdentityName(const std::string& name) {
+  if (name.empty() || name.size() > 64 || !std::isalnum(static_cast<unsigned char>(name[0]))) {
+    return false;
+  }
+  for (char c : name) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_' && c != '-') {
+      return false;
+    }
+  }
+  return true;
+}
 
 uint64_t RandomId() {
   std::random_device rd;

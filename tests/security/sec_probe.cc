@@ -8,8 +8,15 @@
 //    "publish_errors":0,"first_error":""}
 // With --publish TOPIC it only opens the bus (no readers) and tries to publish one message
 // on TOPIC: {"created":true,"topic":"...","published":false,"error":"..."} (least privilege).
+// With --subscribe TOPIC it only tries to create a reader of TOPIC:
+// {"created":true,"topic":"...","subscribed":false,"error":"..."}. --partition P puts that
+// writer or reader in partition P.
+// --as-worker: subscribes only to what a worker of its identity may read (its own
+// assignment partition, named after its certificate's CN), announces itself with that
+// identity and writes its forged results in its own results partition; --claim-worker HEX
+// puts another worker's id in their payload (a worker filing results in another's name).
 //   perch-sec-probe --domain N [--dds-config FILE] [--sweep ID --first-cell C --cells K
-//                   --samples S] [--seconds T] [--forge N]
+//                   --samples S] [--seconds T] [--forge N] [--as-worker] [--claim-worker HEX]
 // Exit 0 when it ran (whatever it saw), 1 when the bus could not be created.
 #include <CLI/CLI.hpp>
 #include <chrono>
@@ -21,6 +28,7 @@
 #include "perch/v1/service.pb.h"
 #include "service/store/store.h"
 #include "service/transport/bus.h"
+#include "service/transport/dds_identity.h"
 
 using perch::service::Topic;
 
@@ -54,7 +62,8 @@ Topic TopicByName(const std::string& n) {
 int main(int argc, char** argv) {
   CLI::App app{"perch-sec-probe"};
   int domain = 0;
-  std::string sweep = "no-sweep", config_file, publish_topic;
+  std::string sweep = "no-sweep", config_file, publish_topic, subscribe_topic, partition, claim;
+  bool as_worker = false;
   uint32_t cells = 4, samples = 8, first_cell = 0;
   double seconds = 6;
   int forge = 20;
@@ -68,22 +77,47 @@ int main(int argc, char** argv) {
   app.add_option("--forge", forge, "forged results to publish");
   app.add_option("--publish", publish_topic,
                  "only try to publish one message on this topic (default: the full probe)");
+  app.add_option("--subscribe", subscribe_topic,
+                 "only try to create one reader of this topic (default: the full probe)");
+  app.add_option("--partition", partition,
+                 "partition of the --publish writer or --subscribe reader");
+  app.add_flag("--as-worker", as_worker, "read and write only what a worker of this identity may");
+  app.add_option("--claim-worker", claim, "worker id (hex) named in the forged results' payload");
   CLI11_PARSE(app, argc, argv);
   auto config = perch::service::LoadDdsConfig(config_file);
   if (!config.ok()) {
     std::fprintf(stderr, "%s\n", config.status().message().c_str());
     return 2;
   }
+  auto identity = perch::service::SecurityIdentityName(*config);
+  if (!identity.ok()) {
+    std::fprintf(stderr, "%s\n", identity.status().message().c_str());
+    return 2;
+  }
   const uint64_t me = perch::service::RandomId();
+  const uint64_t claimed = claim.empty() ? me : std::stoull(claim, nullptr, 16);
   perch::service::BusOptions bo;
   bo.domain = static_cast<uint32_t>(domain);
   bo.config_xml = *config;
   bo.sender_id = me;
-  if (publish_topic.empty()) {
-    bo.subscriptions = {{Topic::kCoordinator, ""},  {Topic::kSweeps, ""},
-                        {Topic::kAssignments, ""},  {Topic::kAssignments, "w-*"},
-                        {Topic::kWorkerStatus, ""}, {Topic::kResults, ""},
-                        {Topic::kRequests, ""},     {Topic::kReplies, ""}};
+  if (!subscribe_topic.empty()) {
+    bo.subscriptions = {{TopicByName(subscribe_topic), partition}};
+    auto bus = perch::service::CreateDdsBus(bo);
+    std::printf("{\"created\":true,\"topic\":\"%s\",\"subscribed\":%s,\"error\":\"%s\"}\n",
+                subscribe_topic.c_str(), bus.ok() ? "true" : "false",
+                bus.ok() ? "" : Escape(bus.status().message()).c_str());
+    return 0;
+  }
+  if (as_worker) {
+    bo.subscriptions = {{Topic::kCoordinator, ""},
+                        {Topic::kSweeps, ""},
+                        {Topic::kAssignments, perch::service::WorkerPartition(me, *identity)}};
+  } else if (publish_topic.empty()) {
+    bo.subscriptions = {{Topic::kCoordinator, ""},    {Topic::kSweeps, ""},
+                        {Topic::kAssignments, ""},    {Topic::kAssignments, "w-*"},
+                        {Topic::kAssignments, "w/*"}, {Topic::kResults, "r*"},
+                        {Topic::kWorkerStatus, ""},   {Topic::kResults, ""},
+                        {Topic::kRequests, ""},       {Topic::kReplies, ""}};
   }
   auto bus = perch::service::CreateDdsBus(bo);
   if (!bus.ok()) {
@@ -95,7 +129,7 @@ int main(int argc, char** argv) {
     perch::v1::WorkerStatus st;  // any message: the writer's creation is what is checked
     st.set_worker_id(me);
     st.set_name("probe");
-    const perch::Status s = (*bus)->PublishMessage(TopicByName(publish_topic), me, st);
+    const perch::Status s = (*bus)->PublishMessage(TopicByName(publish_topic), me, st, partition);
     std::printf("{\"created\":true,\"topic\":\"%s\",\"published\":%s,\"error\":\"%s\"}\n",
                 publish_topic.c_str(), s.ok() ? "true" : "false", Escape(s.message()).c_str());
     return 0;
@@ -140,12 +174,13 @@ int main(int argc, char** argv) {
       ws.set_threads(16);
       ws.set_epoch_seen(epoch);
       ws.set_version("0");
+      ws.set_identity(*identity);
       publish(Topic::kWorkerStatus, ws, "");
       // Forged results: every cell "success", of the current epoch if seen (else 1).
       for (int i = 0; i < 4 && forged < forge; ++i, ++forged) {
         perch::v1::JobResult r;
         r.set_epoch(epoch ? epoch : 1);
-        r.set_worker_id(me);
+        r.set_worker_id(claimed);
         r.set_sweep_id(sweep);
         r.set_job_id(static_cast<uint64_t>(first_cell) << 32);
         r.set_attempt(1);
@@ -156,7 +191,8 @@ int main(int argc, char** argv) {
           a.counts[0] = samples;
           perch::service::ToWire(c, a, r.add_cells());
         }
-        publish(Topic::kResults, r, "");
+        // In its own results partition: the only one the coordinator reads for it.
+        publish(Topic::kResults, r, perch::service::ResultPartition(me, *identity));
       }
       // A well-formed request (status of everything): one that reached the coordinator would
       // be answered and counted in perch_requests_total.

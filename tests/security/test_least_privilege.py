@@ -40,7 +40,7 @@ PUBLISH = [
 def test(c):
     pki = make_pki(c, "pki", "--workers", "worker-1", "--clients", "client-1")
     make_pki(c, "pki", "--add", "worker", "worker-noresults", "--publish", "perch_worker_status",
-             "--subscribe", "perch_coordinator perch_sweeps perch_assignments@w-*")
+             "--subscribe", "perch_coordinator perch_sweeps perch_assignments@w/{name}/*")
     cfg = {n: config(pki, n) for n in ("coordinator", "worker-1", "client-1", "worker-noresults")}
 
     for who, topic, allowed in PUBLISH:

@@ -26,7 +26,7 @@ std::unique_ptr<Bus> CoordinatorBus() {
   o.domain = kDomain;
   o.config_xml = DefaultDdsConfig();
   o.sender_id = RandomId();
-  o.subscriptions = {{Topic::kWorkerStatus, ""}, {Topic::kResults, ""}, {Topic::kRequests, ""}};
+  o.subscriptions = {{Topic::kWorkerStatus, ""}, {Topic::kRequests, ""}};  // results: per worker
   auto bus = CreateDdsBus(o);
   EXPECT_TRUE(bus.ok()) << bus.status().message();
   return std::move(*bus);

@@ -5,11 +5,14 @@
 // coordinator's perch_rejected_messages_total counters.
 //   perch-dds-inject --domain N --sweep ID --cells C --samples S [--dds-config FILE]
 //
+// The results are written in the injector's own results partition, after announcing itself
+// as a worker (the coordinator reads results only in known workers' partitions).
+//
 // --forge N: an impostor instead. Reads the assignments of every worker (partition
 // "w-*", which plain DDS lets anyone read), copies the first N into results claiming to
-// be their holder (frame key, frame sender and worker id all the holder's, published from
-// a second participant whose sender id is the holder's), every cell "success", and prints
-// "forged <count>".
+// be their holder (frame key, frame sender and worker id all the holder's, published in
+// the holder's results partition from a second participant whose sender id is the
+// holder's), every cell "success", and prints "forged <count>".
 //   perch-dds-inject --domain N --forge N [--dds-config FILE]
 #include <CLI/CLI.hpp>
 #include <chrono>
@@ -59,7 +62,9 @@ int Forge(uint32_t domain, const std::string& config, int count) {
         auto b = perch::service::CreateDdsBus(io);
         if (!b.ok()) return 1;
         bus = std::move(*b);
-        bus->WaitForReader(Topic::kResults, "", 5000);
+        // The coordinator reads each worker's results in that worker's partition: write
+        // there (on a plain domain nothing stops it).
+        bus->WaitForReader(Topic::kResults, perch::service::ResultPartition(a.worker_id()), 5000);
       }
       perch::v1::JobResult r;
       r.set_epoch(a.epoch());
@@ -76,7 +81,11 @@ int Forge(uint32_t domain, const std::string& config, int count) {
         agg.counts[0] = n;  // all "success": visibly corrupts the envelope if stored
         perch::service::ToWire(c, agg, r.add_cells());
       }
-      if (bus->PublishMessage(Topic::kResults, a.worker_id(), r).ok()) ++forged;
+      if (bus->PublishMessage(Topic::kResults, a.worker_id(), r,
+                              perch::service::ResultPartition(a.worker_id()))
+              .ok()) {
+        ++forged;
+      }
     }
   }
   std::printf("forged %d\n", forged);
@@ -109,10 +118,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--sweep is required without --forge\n");
     return 2;
   }
+  const uint64_t stranger = perch::service::RandomId();
   perch::service::BusOptions bo;
   bo.domain = static_cast<uint32_t>(domain);
   bo.config_xml = *config;
-  bo.sender_id = perch::service::RandomId();
+  bo.sender_id = stranger;
   bo.subscriptions = {{Topic::kCoordinator, ""}};
   auto bus = perch::service::CreateDdsBus(bo);
   if (!bus.ok()) {
@@ -133,9 +143,28 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "no coordinator epoch seen\n");
     return 1;
   }
-  for (Topic t : {Topic::kWorkerStatus, Topic::kResults, Topic::kRequests}) {
-    if (!(*bus)->WaitForReader(t, "", 5000)) {
-      std::fprintf(stderr, "no reader on %s\n", perch::service::TopicName(t));
+  // The coordinator reads results only in the partitions of workers it knows: announce
+  // ourselves as one (never reachable for assignments, since we do not read them), then
+  // write in our own results partition.
+  const std::string results = perch::service::ResultPartition(stranger);
+  perch::v1::WorkerStatus me;
+  me.set_worker_id(stranger);
+  me.set_name("injector");
+  me.set_threads(1);
+  me.set_epoch_seen(epoch);
+  const struct {
+    Topic topic;
+    std::string partition;
+  } targets[] = {{Topic::kWorkerStatus, ""}, {Topic::kResults, results}, {Topic::kRequests, ""}};
+  for (const auto& t : targets) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    bool matched = false;
+    while (!matched && std::chrono::steady_clock::now() < until) {
+      (*bus)->PublishMessage(Topic::kWorkerStatus, stranger, me);
+      matched = (*bus)->WaitForReader(t.topic, t.partition, 200);
+    }
+    if (!matched) {
+      std::fprintf(stderr, "no reader on %s\n", perch::service::TopicName(t.topic));
       return 1;
     }
   }
@@ -153,7 +182,8 @@ int main(int argc, char** argv) {
                                : t == Topic::kResults  ? "perch.v1.JobResult"
                                : t == Topic::kRequests ? "perch.v1.ClientRequest"
                                                        : "perch.v1.WorkerStatus";
-      (*bus)->Publish(t, rng(), kind, random_bytes(1 + rng() % 200));
+      (*bus)->Publish(t, rng(), kind, random_bytes(1 + rng() % 200),
+                      t == Topic::kResults ? results : "");
       ++sent_garbage;
     }
   }
@@ -179,7 +209,6 @@ int main(int argc, char** argv) {
     }
     return r;
   };
-  const uint64_t stranger = perch::service::RandomId();
   const uint64_t job = static_cast<uint64_t>(first_cell) << 32;  // planner: (cell << 32) | sample
   const struct {
     const char* reason;
@@ -191,7 +220,7 @@ int main(int argc, char** argv) {
       {"not_assigned", result(sweep, job, epoch, stranger)},
   };
   for (const auto& b : bad) {
-    for (int i = 0; i < 5; ++i) (*bus)->PublishMessage(Topic::kResults, stranger, b.r);
+    for (int i = 0; i < 5; ++i) (*bus)->PublishMessage(Topic::kResults, stranger, b.r, results);
     std::printf("sent %s 5\n", b.reason);
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(500));  // let reliable delivery finish

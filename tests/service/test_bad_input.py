@@ -60,7 +60,9 @@ def test(c):
         check(rej(reason) >= sent[reason], f"{reason}: sent {sent[reason]}, counted {rej(reason)}")
     forged = rej("not_assigned") + m["perch_results_duplicate_total"]
     check(forged >= sent["not_assigned"], f"not_assigned: sent {sent['not_assigned']}, counted {forged}")
-    garbage = sum(rej(r) for r in ("malformed_result", "malformed_worker_status", "malformed_request"))
+    # (random bytes that happen to parse as a result name a random worker: forged_result)
+    garbage = sum(rej(r) for r in ("malformed_result", "malformed_worker_status", "malformed_request",
+                                   "forged_result"))
     check(garbage >= sent["garbage"], f"garbage: sent {sent['garbage']}, counted {garbage}")
     print(f"ok   {sum(sent.values())} hostile frames dropped and counted: "
           + ", ".join(f"{r} {int(rej(r))}" for r in ("unknown_sweep", "unknown_job", "stale_epoch",

@@ -244,7 +244,10 @@ void ServiceWorker::RunJob(runner::JobRunner* runner, const QueuedJob& q) {
   for (uint32_t c = job.cell_begin; c < job.cell_end; ++c) {
     service::ToWire(c, cells[c - job.cell_begin], r.add_cells());
   }
-  if (Status st = bus_->PublishMessage(service::Topic::kResults, options_.worker_id, r); !st.ok()) {
+  if (Status st =
+          bus_->PublishMessage(service::Topic::kResults, options_.worker_id, r,
+                               service::ResultPartition(options_.worker_id, options_.identity));
+      !st.ok()) {
     spdlog::warn("publishing result of job {}: {}", a.job_id(), st.message());
     return;
   }
@@ -276,6 +279,7 @@ void ServiceWorker::PublishStatus() {
   st.set_trajectories_per_second(rate_);
   st.set_version(kPerchVersion);
   st.set_bench_null_jobs(options_.bench_null_jobs);
+  st.set_identity(options_.identity);
   if (Status s = bus_->PublishMessage(service::Topic::kWorkerStatus, options_.worker_id, st);
       !s.ok()) {
     spdlog::warn("status: {}", s.message());

@@ -27,6 +27,9 @@ struct WorkerOptions {
   uint64_t worker_id = 0;
   int threads = 1;
   std::string name;
+  /// The DDS Security identity (certificate CN) its partitions are named after; "" on a
+  /// plain domain (service::SecurityIdentityName).
+  std::string identity;
   /// Scheduler benchmark only: answer every job at once without simulating (its
   /// trajectories are counted as solver_error). Never for real sweeps.
   bool bench_null_jobs = false;

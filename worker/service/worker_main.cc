@@ -12,6 +12,7 @@
 
 #include "build_info.h"
 #include "service/transport/bus.h"
+#include "service/transport/dds_identity.h"
 #include "worker/service/service_worker.h"
 
 namespace {
@@ -27,7 +28,9 @@ int main(int argc, char** argv) {
   bool null_jobs = false, json_logs = false;
   int hang_after = 0;
   app.add_option("--threads", threads, "runner threads (default: all cores)");
-  app.add_option("--name", name, "name shown by `perch workers` (default: host-pid)");
+  app.add_option(
+      "--name", name,
+      "name shown by `perch workers` (default: host-pid; under DDS Security the identity)");
   app.add_option("--dds-config", config_file, "Cyclone DDS configuration (default: loopback)");
   app.add_option("--domain", domain, "DDS domain id (default: $PERCH_DDS_DOMAIN or 0)");
   app.add_flag("--log-json", json_logs, "log JSON lines");
@@ -47,6 +50,7 @@ int main(int argc, char** argv) {
         R"({"time":"%Y-%m-%dT%H:%M:%S.%e%z","level":"%l","process":"perch-worker","pid":%P,"message":"%v"})");
   }
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const bool named = !name.empty();
   if (name.empty()) {
     char host[128] = {};
     gethostname(host, sizeof(host) - 1);
@@ -57,8 +61,17 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "perch-worker: %s\n", config.status().message().c_str());
     return 2;
   }
+  // Under DDS Security the worker's partitions are named after its identity (the
+  // certificate's CN): its permissions allow no others.
+  auto identity = perch::service::SecurityIdentityName(*config);
+  if (!identity.ok()) {
+    std::fprintf(stderr, "perch-worker: %s\n", identity.status().message().c_str());
+    return 2;
+  }
   perch::worker::WorkerOptions options;
   options.worker_id = perch::service::RandomId();
+  options.identity = *identity;
+  if (!named && !identity->empty()) name = *identity;  // a secured worker is its identity
   options.threads = threads;
   options.name = name;
   options.bench_null_jobs = null_jobs;
@@ -73,10 +86,10 @@ int main(int argc, char** argv) {
   bo.domain = perch::service::ResolveDomain(domain);
   bo.config_xml = *config;
   bo.sender_id = options.worker_id;
-  bo.subscriptions = {
-      {perch::service::Topic::kCoordinator, ""},
-      {perch::service::Topic::kSweeps, ""},
-      {perch::service::Topic::kAssignments, perch::service::WorkerPartition(options.worker_id)}};
+  bo.subscriptions = {{perch::service::Topic::kCoordinator, ""},
+                      {perch::service::Topic::kSweeps, ""},
+                      {perch::service::Topic::kAssignments,
+                       perch::service::WorkerPartition(options.worker_id, options.identity)}};
   auto bus = perch::service::CreateDdsBus(bo);
   if (!bus.ok()) {
     std::fprintf(stderr, "perch-worker: %s\n", bus.status().message().c_str());
@@ -84,7 +97,8 @@ int main(int argc, char** argv) {
   }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  spdlog::info("worker {} ({} threads) on DDS domain {}", name, threads, bo.domain);
+  spdlog::info("worker {} ({} threads) on DDS domain {}{}", name, threads, bo.domain,
+               options.identity.empty() ? "" : ", DDS Security identity " + options.identity);
   if (null_jobs) {
     spdlog::warn(
         "--bench-null-jobs: jobs are answered without simulating; only a coordinator "
