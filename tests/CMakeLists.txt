@@ -90,7 +90,7 @@ add_executable(perch-dds-inject service/dds_inject.cc)
 target_link_libraries(perch-dds-inject PRIVATE perch_transport perch_store CLI11::CLI11)
 foreach(t distributed worker_death coordinator_death two_hosts bad_input store_failure hung_worker
           calibrate_service forged_result bench_worker optimize_service
-          coordinator_restarts loaded_machine schema_migration rest_api api_events)
+          coordinator_restarts loaded_machine schema_migration rest_api api_events worker_rate)
   add_test(NAME service_${t}_test
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/test_${t}.py)
   set_tests_properties(service_${t}_test PROPERTIES

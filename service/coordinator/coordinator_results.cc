@@ -28,10 +28,17 @@ void Coordinator::HandleResult(const Message& m) {
       w == workers_.end() || r.worker_id() != worker || !WrittenBy(m, w->second)) {
     Reject("forged_result");
     if (forged_logged_.size() < 1024 && forged_logged_.insert(m.participant).second) {
-      spdlog::warn(
-          "a result in partition {} (worker {}) came from another participant ({:016x}) or "
-          "named worker {}: refused, and so is every such result (forged_result)",
-          m.partition, HexId(worker), m.participant, HexId(r.worker_id()));
+      if (r.worker_id() != worker) {
+        spdlog::warn(
+            "a result read in worker {}'s partition {} names worker {} in its payload: "
+            "refused, and so is every such result of its participant ({:016x}, forged_result)",
+            HexId(worker), m.partition, HexId(r.worker_id()), m.participant);
+      } else {
+        spdlog::warn(
+            "a result in the name of worker {} came from another participant ({:016x}): "
+            "refused, and so is every such result (forged_result)",
+            HexId(worker), m.participant);
+      }
     }
     return;
   }

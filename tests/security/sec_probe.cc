@@ -196,11 +196,13 @@ int main(int argc, char** argv) {
       }
       // A well-formed request (status of everything): one that reached the coordinator would
       // be answered and counted in perch_requests_total.
-      perch::v1::ClientRequest req;
-      req.set_client_id(me);
-      req.set_request_id(1);
-      req.mutable_status();
-      publish(Topic::kRequests, req, "");
+      if (!as_worker) {  // (a worker's permissions do not allow requests)
+        perch::v1::ClientRequest req;
+        req.set_client_id(me);
+        req.set_request_id(1);
+        req.mutable_status();
+        publish(Topic::kRequests, req, "");
+      }
       next_status = now + std::chrono::milliseconds(500);
     }
   }
