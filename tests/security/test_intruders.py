@@ -32,7 +32,8 @@ name: intruders
 samples_per_cell: {SAMPLES}
 """
 EVERYTHING = ("perch_coordinator perch_sweeps perch_assignments perch_assignments@w-* "
-              "perch_worker_status perch_results perch_requests perch_replies")
+              "perch_assignments@w/* perch_worker_status perch_results perch_results@r* "
+              "perch_requests perch_replies")
 
 
 def forged_identity(c, pki, rogue):

@@ -12,28 +12,34 @@ import time
 
 from seclib import SMALL, check, config, harness, make_pki, probe, stored
 
-# (identity, topic it tries to publish on, allowed)
+# (identity, topic it tries to publish on, partition, allowed)
+ID = "0123456789abcdef"
 PUBLISH = [
-    ("client-1", "perch_requests", True),
-    ("client-1", "perch_results", False),
-    ("client-1", "perch_worker_status", False),
-    ("client-1", "perch_coordinator", False),
-    ("worker-1", "perch_worker_status", True),
-    ("worker-1", "perch_results", True),
-    ("worker-1", "perch_requests", False),
-    ("worker-1", "perch_sweeps", False),
-    ("worker-1", "perch_coordinator", False),
-    ("worker-1", "perch_replies", False),
-    ("coordinator", "perch_coordinator", True),
-    ("coordinator", "perch_sweeps", True),
-    ("coordinator", "perch_replies", True),
-    ("coordinator", "perch_results", False),
-    ("coordinator", "perch_worker_status", False),
-    ("coordinator", "perch_requests", False),
-    # Assignments only in worker partitions (w-*), never in the default partition.
-    ("coordinator", "perch_assignments", False),
-    ("worker-noresults", "perch_worker_status", True),
-    ("worker-noresults", "perch_results", False),
+    ("client-1", "perch_requests", "", True),
+    ("client-1", "perch_results", "", False),
+    ("client-1", "perch_worker_status", "", False),
+    ("client-1", "perch_coordinator", "", False),
+    ("worker-1", "perch_worker_status", "", True),
+    # Results only in its own partitions (r/worker-1/<worker id>).
+    ("worker-1", "perch_results", f"r/worker-1/{ID}", True),
+    ("worker-1", "perch_results", "", False),
+    ("worker-1", "perch_results", f"r/worker-noresults/{ID}", False),
+    ("worker-1", "perch_requests", "", False),
+    ("worker-1", "perch_sweeps", "", False),
+    ("worker-1", "perch_coordinator", "", False),
+    ("worker-1", "perch_replies", "", False),
+    ("coordinator", "perch_coordinator", "", True),
+    ("coordinator", "perch_sweeps", "", True),
+    ("coordinator", "perch_replies", "", True),
+    ("coordinator", "perch_results", "", False),
+    ("coordinator", "perch_results", f"r/worker-1/{ID}", False),
+    ("coordinator", "perch_worker_status", "", False),
+    ("coordinator", "perch_requests", "", False),
+    # Assignments only in worker partitions (w/*), never in the default partition.
+    ("coordinator", "perch_assignments", "", False),
+    ("coordinator", "perch_assignments", f"w/worker-1/{ID}", True),
+    ("worker-noresults", "perch_worker_status", "", True),
+    ("worker-noresults", "perch_results", f"r/worker-noresults/{ID}", False),
 ]
 
 
@@ -43,13 +49,14 @@ def test(c):
              "--subscribe", "perch_coordinator perch_sweeps perch_assignments@w/{name}/*")
     cfg = {n: config(pki, n) for n in ("coordinator", "worker-1", "client-1", "worker-noresults")}
 
-    for who, topic, allowed in PUBLISH:
-        r = probe(c, cfg[who], "--publish", topic)
+    for who, topic, part, allowed in PUBLISH:
+        r = probe(c, cfg[who], "--publish", topic, "--partition", part)
         check(r["created"], f"{who}: {r}")
-        check(r["published"] == allowed, f"{who} publishing on {topic}: {r}")
+        check(r["published"] == allowed, f"{who} publishing on {topic} in {part!r}: {r}")
         if not allowed:
             check(f"does not allow publish on {topic}" in r["error"], f"unclear error: {r['error']}")
-    print(f"ok   {len(PUBLISH)} writers: each identity may publish exactly its role's topics")
+    print(f"ok   {len(PUBLISH)} writers: each identity may publish exactly its role's topics "
+          "(a worker its results only in its own partitions)")
 
     # Readers are created with the bus: one forbidden subscription and the process cannot start.
     r = probe(c, cfg["client-1"], "--seconds", "0.1")
