@@ -1,8 +1,8 @@
 """`perch workers` shows each worker's recent rate, not a lifetime average. A worker idles
-for 8 s after it starts, then runs a sweep of about ten seconds alone: while the sweep runs,
-the traj/s shown is within a factor of two of the rate its results arrive at in the store
-over the last 2 s (received_ms; a lifetime average, diluted by the idle start, is far
-lower); 5 s after the sweep ended the rate shown has fallen below a tenth of that (a
+for 10 s after it starts, then runs a sweep of about 15 s alone (one thread): while the sweep runs,
+the traj/s shown is within a factor of 1.5 of the rate its results arrive at in the store
+over the last 2 s (received_ms; a lifetime average, diluted by the idle start, would be
+0.2-0.6 of it over such a sweep); 5 s after the sweep ended the rate shown has fallen below a tenth of that (a
 lifetime average would stay where it was)."""
 
 import re
@@ -12,7 +12,7 @@ from harness import check, main
 
 SWEEP = """extends: $SRC/client/examples/vertical-wall.yaml
 name: worker-rate
-samples_per_cell: 60
+samples_per_cell: 200
 """
 
 
@@ -30,14 +30,14 @@ def stored_rate(c, sid, window_ms=2000):
         return 0.0
     n = c.db_query("SELECT COALESCE(SUM(trajectories), 0) FROM results WHERE sweep_id = ? "
                    "AND received_ms > ?", sid, last - window_ms)[0][0]
-    return n * 1000.0 / window_ms, last
+    return n * 1000.0 / window_ms
 
 
 def test(c):
     c.start_coordinator()
     c.start_worker("w1")
     c.wait_workers(1)
-    time.sleep(8)  # idle: a lifetime average would count these seconds
+    time.sleep(10)  # idle: a lifetime average would count these seconds
     sweep = c.write_sweep("sweep.yaml", SWEEP)
     sid = c.submit(sweep)
     pairs = []
@@ -49,15 +49,15 @@ def test(c):
         if time.time() - started >= 3:  # the smoothing (0.3 per 0.5 s) has caught up
             real = stored_rate(c, sid)
             rate = shown(c)
-            if isinstance(real, tuple) and real[0] > 0:
-                pairs.append((rate, real[0]))
+            if real > 0:
+                pairs.append((rate, real))
         time.sleep(0.5)
     w = c.watch(sid)
     check(w.returncode == 0, f"watch: {w.returncode} {w.stderr}")
     check(len(pairs) >= 3, f"the sweep was too short to compare rates: {pairs}")
     ratios = [s / r for s, r in pairs]
     mid = sorted(ratios)[len(ratios) // 2]
-    check(0.5 <= mid <= 2.0, f"perch workers shows {pairs} (shown, stored traj/s): median ratio {mid:.2f}")
+    check(1 / 1.5 <= mid <= 1.5, f"perch workers shows {pairs} (shown, stored traj/s): median ratio {mid:.2f}")
     trajectories = c.db_query("SELECT SUM(trajectories) FROM results WHERE sweep_id = ?", sid)[0][0]
     print(f"ok   during the sweep perch workers shows {pairs[len(pairs) // 2][0]:.0f} traj/s, the store "
           f"receives {pairs[len(pairs) // 2][1]:.0f} (median ratio {mid:.2f} over {len(pairs)} samples; "
