@@ -26,7 +26,8 @@ PACKAGES=(
   iproute2 procps openssl python3
   python3-yaml yamllint docker-compose systemd
   python3-pandas zsh bash-completion man-db
-  # the dashboard's browser tests (tests/web) and the REST API's TLS (cpp-httplib + OpenSSL)
+  # the dashboard's browser tests (tests/web), the REST API's TLS (cpp-httplib + OpenSSL) and
+  # the DDS Security identity of a worker (its certificate's CN, service/transport/dds_identity.cc)
   chromium chromium-driver python3-selenium libssl-dev
   # the Python package (import perch, client/python): pybind11 and what its results use
   pybind11-dev python3-pybind11 python3-dev python3-numpy python3-matplotlib python3-pytest
