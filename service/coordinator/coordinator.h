@@ -144,6 +144,7 @@ class Coordinator {
     uint64_t participant = 0;
     // Its results reader (partition ResultPartition(id, identity)) exists.
     bool results_open = false;
+    bool results_refused = false;  // ... could not be created (logged once, not retried)
   };
   struct Pending {  // a validated result waiting for the store
     perch::v1::JobResult result;

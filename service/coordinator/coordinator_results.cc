@@ -107,6 +107,7 @@ void Coordinator::OpenResults(uint64_t id, WorkerState& w) {
     // identity of the wrong role or an old PKI). The worker gets no work.
     spdlog::error("cannot read the results of worker {} ({}): {}", w.status.name(), HexId(id),
                   st.message());
+    w.results_refused = true;
     return;
   }
   result_partitions_[partition] = id;

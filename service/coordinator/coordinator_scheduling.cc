@@ -49,7 +49,7 @@ void Coordinator::HandleWorkerStatus(const Message& m) {
                  status.threads(), w.last_heard_ms ? "is back" : "joined");
   }
   w.status = status;
-  if (!w.results_open) OpenResults(status.worker_id(), w);
+  if (!w.results_open && !w.results_refused) OpenResults(status.worker_id(), w);
   w.alive = true;
   w.last_heard_ms = clock_->NowMs();
   if (w.rate == 0) w.rate = status.trajectories_per_second();
