@@ -8,7 +8,8 @@ and to write results in worker-1's results partition: Cyclone refuses each reade
 second worker-2 process announces itself, reads its own assignments and publishes results in
 its own partition that claim, in their payload, to be worker-1's: the coordinator counts them
 as forged_result and stores nothing from them. Every stored result is from the real workers,
-and the envelope is byte-identical to `perch run`'s."""
+and the envelope is byte-identical to `perch run`'s. (worker-2 is issued with
+make-lab-pki.sh --add after the lab PKI exists, and stores results like worker-1.)"""
 
 import os
 import re
@@ -25,7 +26,8 @@ REFUSED = "Not Allowed By Security"
 
 
 def test(c):
-    pki = make_pki(c, "pki", "--workers", "worker-1 worker-2", "--clients", "client-1")
+    pki = make_pki(c, "pki", "--workers", "worker-1", "--clients", "client-1")
+    make_pki(c, "pki", "--add", "worker", "worker-2")  # a worker added later gets its own grant
     cfg = {n: config(pki, n) for n in ("coordinator", "worker-1", "worker-2", "client-1")}
     c.start_coordinator(config=cfg["coordinator"], args=["--job-deadline", "3"])
     c.start("worker-1", [f"{c.bin}/perch-worker", "--threads", "1"], config=cfg["worker-1"])
@@ -75,9 +77,9 @@ def test(c):
     jobs = c.db_query("SELECT jobs_total FROM sweeps WHERE sweep_id = ?", sid)[0][0]
     check(stored(c, sid)[0] == jobs, f"results: {stored(c, sid)} of {jobs} jobs")
     senders = {row[0] for row in c.db_query("SELECT worker_id FROM results WHERE sweep_id = ?", sid)}
-    check(senders <= set(joined.values()), f"results from {senders}, workers are {joined}")
+    check(senders == set(joined.values()), f"results from {senders}, workers are {joined}")
     print(f"ok   {int(forged)} results in worker-1's name from worker-2's partition refused "
-          f"(forged_result); all {jobs} results from the real workers")
+          f"(forged_result); all {jobs} results from the real workers, both of them")
     dist = c.envelope(sid, os.path.join(c.tmp, "dist"), config=cfg["client-1"])
     emb = c.run_embedded(sweep, os.path.join(c.tmp, "emb"))
     check(harness.identical(f"{dist}/envelope.csv", f"{emb}/envelope.csv"),
