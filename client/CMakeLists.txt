@@ -39,6 +39,7 @@ add_library(perch_calibration STATIC
   calibration/likelihood.cc
   calibration/predictor.cc
   calibration/report.cc
+  calibration/stop.cc
   calibration/synth.cc
   calibration/traces.cc
 )

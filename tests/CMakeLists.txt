@@ -99,7 +99,7 @@ foreach(t distributed worker_death coordinator_death two_hosts bad_input store_f
 endforeach()
 # The dashboard in Debian's chromium (chromedriver, python3-selenium): screenshots in
 # test-output/web/ of the build directory.
-foreach(case live hover compare serve)
+foreach(case live hover compare serve adaptive feed)
   add_test(NAME web_dashboard_${case}_test
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/web/test_dashboard.py ${case})
   set_tests_properties(web_dashboard_${case}_test PROPERTIES

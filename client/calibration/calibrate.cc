@@ -711,7 +711,9 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
       } else {
         runner::LocalRunOptions lo;
         lo.threads = o.threads;
+        lo.stop = &StopRequest();
         cells = runner::RunLocally(*program, lo).cells;
+        if (StopRequested()) return StopStatus();
       }
       *keep = std::move(program).value();
       *layout_of = keep->get();

@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "client/calibration/stop.h"
 #include "perch/v1/options.pb.h"
 #include "worker/model/compiled_model.h"
 #include "worker/model/effects.h"
@@ -102,7 +103,7 @@ StatusOr<std::vector<uint8_t>> Predictor::Outcomes(const ModelPatch& patch,
   std::atomic<size_t> next{0};
   auto work = [&](int t) {
     sim::Simulator& simulator = *simulators_[static_cast<size_t>(t)];
-    for (size_t i = next++; i < subset->size(); i = next++) {
+    for (size_t i = next++; i < subset->size() && !StopRequested(); i = next++) {
       const int c = (*subset)[i];
       const auto& cm = compiled[static_cast<size_t>(conditions_[static_cast<size_t>(c)].model)];
       for (int s = 0; s < samples_; ++s) {
@@ -116,6 +117,7 @@ StatusOr<std::vector<uint8_t>> Predictor::Outcomes(const ModelPatch& patch,
   for (int t = 1; t < threads_; ++t) pool.emplace_back(work, t);
   work(0);
   for (auto& th : pool) th.join();
+  if (StopRequested()) return StopStatus();
   trajectories_ += subset->size() * static_cast<uint64_t>(samples_);
   return out;
 }

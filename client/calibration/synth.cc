@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "client/calibration/stop.h"
 #include "client/calibration/traces.h"
 #include "common/util/paths.h"
 #include "worker/model/compiled_model.h"
@@ -239,6 +240,11 @@ StatusOr<SynthSummary> Synthesize(const LoadedDesign& design, const SynthOptions
   for (const auto& m : models) compiled.push_back(model::Compile(m));
   const double n_total = static_cast<double>(order.size());
   for (size_t r = 0; r < order.size(); ++r) {
+    if (StopRequested()) {  // a partial trials file would look like a short campaign
+      std::fclose(f);
+      std::remove(out_csv.c_str());
+      return StopStatus();
+    }
     const Flight& fl = order[r];
     const auto c = static_cast<uint32_t>(fl.condition);
     const auto j = static_cast<uint32_t>(fl.trial);

@@ -29,7 +29,8 @@ int Fail(const char* command, const Status& st) {
   return bad_input ? 2 : 1;
 }
 
-// The library, from the schema's options (effects.proto), in declaration order.
+}  // namespace
+
 json EffectsJson() {
   json list = json::array();
   const auto* type = perch::v1::Effects::descriptor();
@@ -55,8 +56,6 @@ json EffectsJson() {
   }
   return {{"effects", list}};
 }
-
-}  // namespace
 
 void AddEffectsCommand(CLI::App& app, int* exit_code) {
   auto* cmd =

@@ -1,7 +1,10 @@
 #include "client/cli/model_loading.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <cmath>
 #include <cstdlib>
+#include <string>
 
 #include "worker/model/effects.h"
 #include "worker/model/paper_parameters.h"
@@ -25,6 +28,16 @@ StatusOr<perch::v1::Model> LoadModel(const ModelSource& source) {
   const config::MergeOptions options = ModelMergeOptions();
   if (!source.model_file.empty()) {
     PERCH_RETURN_IF_ERROR(config::MergeYamlFile(source.model_file, &model, options));
+  } else if (!source.model_text.empty()) {
+    YAML::Node root;
+    try {
+      root = YAML::Load(source.model_text);
+    } catch (const YAML::Exception& e) {
+      return Status::InvalidArgument(source.model_name + ":" + std::to_string(e.mark.line + 1) +
+                                     ":" + std::to_string(e.mark.column + 1) +
+                                     ": not valid YAML: " + e.msg);
+    }
+    PERCH_RETURN_IF_ERROR(config::MergeYaml(root, &model, source.model_name, options));
   }
   if (!source.gripper.empty()) {
     PERCH_RETURN_IF_ERROR(model::ApplyGripperPreset(source.gripper, model.mutable_gripper())

@@ -4,9 +4,12 @@
 // from them; this file converts arguments and results and manages the GIL. The Python
 // modules beside it (perch/*.py) shape the results into pandas / NumPy objects.
 //
-// GIL: every simulation runs with the GIL released. perch.run's sweep runs on a thread of
-// its own while the calling thread waits without the GIL, waking every progress interval
-// (0.1 s at most) to check for signals (Ctrl-C) and call the progress callback.
+// GIL: every simulation runs with the GIL released. perch.run's sweep, perch.synth and
+// perch.calibrate run on a thread of their own while the calling thread waits without the
+// GIL, waking every 0.1 s at most to check for signals (Ctrl-C: the work is asked to stop,
+// returns at its next trajectory, and KeyboardInterrupt is raised once it has) and to call
+// the progress callback.
+#include <google/protobuf/util/json_util.h>
 #include <pybind11/functional.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -30,7 +33,9 @@
 #include "client/calibration/design.h"
 #include "client/calibration/predictor.h"
 #include "client/calibration/report.h"
+#include "client/calibration/stop.h"
 #include "client/calibration/synth.h"
+#include "client/cli/calibration_commands.h"
 #include "client/cli/model_loading.h"
 #include "client/cli/params_command.h"
 #include "client/cli/progress.h"
@@ -72,11 +77,15 @@ double Now() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-cli::ModelSource Source(const std::string& model_file, const std::string& gripper,
-                        const std::vector<std::string>& sets,
+// The model a call describes: `model_file` a path, or `model_text` the YAML (JSON) of the
+// model= dict, called "model" in messages.
+cli::ModelSource Source(const std::string& model_file, const std::string& model_text,
+                        const std::string& gripper, const std::vector<std::string>& sets,
                         const std::vector<std::string>& effects) {
   cli::ModelSource s;
   s.model_file = model_file;
+  s.model_text = model_text;
+  s.model_name = "model";
   s.gripper = gripper;
   s.sets = sets;
   s.effects = effects;
@@ -111,15 +120,15 @@ class ArrayTraceSink final : public sim::TraceSink {
 
 py::tuple Simulate(const std::string& surface, double vn, double vt, double pitch,
                    double pitch_rate, const std::string& gripper, const std::string& model_file,
-                   const std::vector<std::string>& sets, const std::vector<std::string>& effects,
-                   bool trace) {
+                   const std::string& model_text, const std::vector<std::string>& sets,
+                   const std::vector<std::string>& effects, bool trace) {
   cli::SimulateOptions o;
   o.surface = surface;
   o.vn = vn;
   o.vt = vt;
   o.pitch = pitch;
   o.pitch_rate = pitch_rate;
-  o.model = Source(model_file, gripper, sets, effects);
+  o.model = Source(model_file, model_text, gripper, sets, effects);
   cli::PreparedSimulation prepared = Check(cli::PrepareSimulation(o));
   ArrayTraceSink sink;
   sim::Result result;
@@ -142,6 +151,17 @@ struct Sweep {
   uint64_t cells() const {
     auto program = runner::SweepProgram::Make(spec);
     return program.ok() ? (*program)->layout().num_cells() : 0;
+  }
+  /// The resolved spec as JSON (proto field names): what `perch submit` sends, every
+  /// configuration's model inlined, `extends` and model files already read.
+  std::string json() const {
+    std::string out;
+    google::protobuf::util::JsonPrintOptions po;
+    po.preserve_proto_field_names = true;
+    if (auto st = google::protobuf::util::MessageToJsonString(spec, &out, po); !st.ok()) {
+      Check(Status::Internal("sweep as JSON: " + std::string(st.message())));
+    }
+    return out;
   }
 };
 
@@ -382,6 +402,54 @@ void Save(const EnvelopeData& e, const std::string& dir, bool force, const std::
 
 // --- calibration ----------------------------------------------------------------------------
 
+// Runs `work` on a thread of its own while this thread waits without the GIL, waking every
+// 0.1 s to check for signals. On Ctrl-C (or another signal handler raising) calibration's
+// stop request is set, the work returns at its next trajectory (calibration/stop.h), and the
+// exception (KeyboardInterrupt) is raised here once the thread has ended.
+void RunInterruptibly(const std::function<void()>& work) {
+  calibration::StopRequest() = false;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool finished = false;
+  std::exception_ptr failure;
+  std::thread thread;
+  {
+    py::gil_scoped_release release;
+    thread = std::thread([&] {
+      try {
+        work();
+      } catch (...) {
+        failure = std::current_exception();
+      }
+      std::lock_guard<std::mutex> lock(mu);
+      finished = true;
+      cv.notify_all();
+    });
+  }
+  std::optional<py::error_already_set> raised;
+  for (;;) {
+    bool done = false;
+    {
+      py::gil_scoped_release release;
+      std::unique_lock<std::mutex> lock(mu);
+      cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return finished; });
+      done = finished;
+    }
+    if (done) break;
+    if (!raised && PyErr_CheckSignals() != 0) {
+      raised.emplace();
+      calibration::StopRequest() = true;
+    }
+  }
+  {
+    py::gil_scoped_release release;
+    thread.join();
+  }
+  calibration::StopRequest() = false;
+  if (raised) throw std::move(*raised);
+  if (failure) std::rethrow_exception(failure);
+}
+
 py::dict Synth(const std::string& design_path, const std::vector<std::string>& effects,
                uint64_t seed, double wear, const std::string& out_csv,
                const std::string& traces_dir, uint64_t perturb, double perturb_scale,
@@ -399,10 +467,7 @@ py::dict Synth(const std::string& design_path, const std::vector<std::string>& e
   so.missing = missing;
   so.trials_per_condition = trials;
   StatusOr<calibration::SynthSummary> summary = Status::Internal("not run");
-  {
-    py::gil_scoped_release release;
-    summary = calibration::Synthesize(design, so, out_csv);
-  }
+  RunInterruptibly([&] { summary = calibration::Synthesize(design, so, out_csv); });
   const calibration::SynthSummary s = Check(std::move(summary));
   py::dict by_class;
   for (int c = 0; c < calibration::kNumObserved; ++c) {
@@ -446,8 +511,7 @@ std::string Calibrate(const std::string& measured, const std::string& model_file
   o.lapse = lapse;
   o.envelopes = envelopes;
   StatusOr<nlohmann::json> result = Status::Internal("not run");
-  {
-    py::gil_scoped_release release;
+  RunInterruptibly([&] {
     result = calibration::Calibrate(o, [&log](const std::string& line) {
       if (!log) return;
       py::gil_scoped_acquire acquire;
@@ -456,7 +520,7 @@ std::string Calibrate(const std::string& measured, const std::string& model_file
     if (result.ok() && !score_only) {
       if (Status st = calibration::WriteReport(*result, out_dir); !st.ok()) result = st;
     }
-  }
+  });
   return Check(std::move(result)).dump();
 }
 
@@ -611,27 +675,31 @@ PYBIND11_MODULE(_perch, m) {
   m.attr("outcomes") = outcomes;
 
   m.def("simulate", &Simulate, py::arg("surface"), py::arg("vn"), py::arg("vt"), py::arg("pitch"),
-        py::arg("pitch_rate"), py::arg("gripper"), py::arg("model_file"), py::arg("sets"),
-        py::arg("effects"), py::arg("trace"),
+        py::arg("pitch_rate"), py::arg("gripper"), py::arg("model_file"), py::arg("model_text"),
+        py::arg("sets"), py::arg("effects"), py::arg("trace"),
         "-> (perch simulate --json document as a JSON string, trace array or None)");
   m.def(
       "params_json",
-      [](const std::string& model_file, const std::string& gripper,
+      [](const std::string& model_file, const std::string& model_text, const std::string& gripper,
          const std::vector<std::string>& sets, const std::vector<std::string>& effects,
          const std::string& prefix) {
         const perch::v1::Model model =
-            Check(cli::LoadModel(Source(model_file, gripper, sets, effects)));
+            Check(cli::LoadModel(Source(model_file, model_text, gripper, sets, effects)));
         return cli::ParametersJson(model, prefix).dump();
       },
-      py::arg("model_file"), py::arg("gripper"), py::arg("sets"), py::arg("effects"),
-      py::arg("prefix"));
+      py::arg("model_file"), py::arg("model_text"), py::arg("gripper"), py::arg("sets"),
+      py::arg("effects"), py::arg("prefix"));
+  m.def(
+      "effects_json", [] { return cli::EffectsJson().dump(); },
+      "-> perch effects --json (the effect library) as a JSON string");
 
   py::class_<Sweep>(m, "Sweep")
       .def_property_readonly("name", &Sweep::name)
       .def_property_readonly("cells", &Sweep::cells)
       .def_property_readonly("samples_per_cell",
                              [](const Sweep& s) { return s.spec.samples_per_cell(); })
-      .def_property_readonly("seed", [](const Sweep& s) { return s.spec.seed(); });
+      .def_property_readonly("seed", [](const Sweep& s) { return s.spec.seed(); })
+      .def("json", &Sweep::json);
   m.def("load_sweep", &LoadSweep, py::arg("text_or_path"), py::arg("is_text"), py::arg("source"),
         py::arg("base_dir"), py::arg("sets"));
   m.def("run", &RunSweep, py::arg("sweep"), py::arg("threads"), py::arg("cells_per_job"),

@@ -33,11 +33,19 @@ services:
       PERCH_DB: /var/lib/perch/perch.sqlite
       PERCH_METRICS_PORT: "9464"
       PERCH_METRICS_ADDRESS: 0.0.0.0
+      # The REST API and dashboard; its token is /var/lib/perch/perch.sqlite.api-token on
+      # the volume (`docker compose exec coordinator cat ...`). It listens on the
+      # container's interface because the host reaches a container only through it; the
+      # port is published on the host's 127.0.0.1 alone, as the metrics are.
+      PERCH_API_PORT: "8765"
+      PERCH_API_ADDRESS: 0.0.0.0
     volumes:
       - perch-db:/var/lib/perch
     ports:
-      # Metrics and health for the host only; DDS stays on the compose network.
+      # Metrics, health, the API and dashboard for the host only (http://127.0.0.1:8765/);
+      # DDS stays on the compose network.
       - "127.0.0.1:${PERCH_METRICS_HOST_PORT:-9464}:9464"
+      - "127.0.0.1:${PERCH_API_HOST_PORT:-8765}:8765"
     # SIGTERM lets the coordinator finish its step and close the database cleanly.
     stop_grace_period: 10s
     restart: unless-stopped

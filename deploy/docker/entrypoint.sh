@@ -22,6 +22,9 @@
 #   PERCH_DB              coordinator database (default /var/lib/perch/perch.sqlite)
 #   PERCH_METRICS_PORT    coordinator /metrics and /healthz port (default 9464; 0: off)
 #   PERCH_METRICS_ADDRESS address to serve them on (default 0.0.0.0: probes come from outside)
+#   PERCH_API_PORT        coordinator REST API and dashboard port (default 0: off); its
+#                         bearer token is kept in PERCH_DB.api-token, beside the database
+#   PERCH_API_ADDRESS     address to serve the API on (default 127.0.0.1)
 #   PERCH_THREADS         worker threads (default: all cores)
 #   PERCH_WORKER_NAME     worker name shown by `perch workers` (default: the host name)
 #   PERCH_LOG_JSON        1: JSON-lines logs for log collectors
@@ -106,9 +109,16 @@ case "$role" in
     db=${PERCH_DB:-/var/lib/perch/perch.sqlite}
     mkdir -p "$(dirname "$db")" || fail "cannot create the directory of PERCH_DB=$db"
     bin=$(find_bin perch-coordinator)
+    api=()
+    api_port=${PERCH_API_PORT:-0}
+    [[ "$api_port" =~ ^[0-9]+$ ]] && [ "$api_port" -le 65535 ] ||
+      fail "PERCH_API_PORT='$api_port' must be a TCP port (0: no API)"
+    [ "$api_port" != 0 ] && api=(--api-port "$api_port"
+      --api-address "${PERCH_API_ADDRESS:-127.0.0.1}" --api-token-file "$db.api-token")
     exec "$bin" --db "$db" --dds-config "$PERCH_DDS_CONFIG" \
       --domain "$domain" --metrics-port "${PERCH_METRICS_PORT:-9464}" \
-      --metrics-address "${PERCH_METRICS_ADDRESS:-0.0.0.0}" "${log_flag[@]+"${log_flag[@]}"}" "$@"
+      --metrics-address "${PERCH_METRICS_ADDRESS:-0.0.0.0}" "${api[@]+"${api[@]}"}" \
+      "${log_flag[@]+"${log_flag[@]}"}" "$@"
     ;;
   worker)
     args=(--dds-config "$PERCH_DDS_CONFIG" --domain "$domain"

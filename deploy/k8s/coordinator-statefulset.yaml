@@ -40,6 +40,14 @@ spec:
               value: 0.0.0.0
             - name: PERCH_LOG_JSON
               value: "1"
+            # The REST API and dashboard on the pod's 127.0.0.1 only (no Service port):
+            #   kubectl port-forward statefulset/perch-coordinator 8765
+            # then http://127.0.0.1:8765/. The token is beside the database on the volume:
+            #   kubectl exec perch-coordinator-0 -- cat /var/lib/perch/perch.sqlite.api-token
+            - name: PERCH_API_PORT
+              value: "8765"
+            - name: PERCH_API_ADDRESS
+              value: 127.0.0.1
           ports:
             - name: metrics
               containerPort: 9464

@@ -1,11 +1,13 @@
 #include "service/api/coordinator_source.h"
 
+#include <google/protobuf/util/json_util.h>
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <set>
 
 #include "client/envelope/build_envelope.h"
@@ -53,11 +55,26 @@ Status RefuseFileReferences(const std::string& text, const std::string& name) {
           name + ":" + std::to_string(n.Mark().line + 1) + ":" +
           std::to_string(n.Mark().column + 1) + ": " + key +
           ": a sweep submitted over the REST API cannot name other files (they would be read "
-          "on the coordinator's machine); inline them, or submit with `perch submit FILE`, "
-          "which resolves them where the files are");
+          "on the coordinator's machine); inline them, or submit with `perch submit FILE` or "
+          "Python's perch.Client(url).submit(FILE), which resolve them where the files are");
     }
   }
   return Status::Ok();
+}
+
+// A resolved sweep: JSON of perch.v1.SweepSpec whose every configuration carries its
+// resolved_model (what perch.Client(url).submit sends: the CLI's loader ran where the files
+// are, as `perch submit` runs it before sending over DDS). Nothing in it names a file that
+// would be read; the coordinator checks it as it checks a DDS submit. Anything else
+// (YAML, or a JSON sweep as a user writes it) is nullopt: the loader reads it.
+std::optional<perch::v1::SweepSpec> ResolvedSpec(const std::string& text) {
+  perch::v1::SweepSpec spec;
+  if (!google::protobuf::util::JsonStringToMessage(text, &spec).ok()) return std::nullopt;
+  if (spec.configurations_size() == 0 || !spec.extends().empty()) return std::nullopt;
+  for (const auto& c : spec.configurations()) {
+    if (!c.has_resolved_model()) return std::nullopt;
+  }
+  return spec;
 }
 
 }  // namespace
@@ -205,6 +222,14 @@ StatusOr<std::vector<perch::v1::WorkerInfo>> CoordinatorSource::Workers() {
 
 StatusOr<std::string> CoordinatorSource::Submit(const std::string& text, const std::string& name,
                                                 const std::string& submitter) {
+  if (std::optional<perch::v1::SweepSpec> resolved = ResolvedSpec(text)) {
+    perch::v1::ClientRequest req;
+    *req.mutable_submit()->mutable_spec() = std::move(*resolved);
+    req.mutable_submit()->set_submitter(submitter);
+    auto reply = Call(req);
+    if (!reply.ok()) return reply.status();
+    return reply->sweep_id();
+  }
   const std::string file = FileName(name);
   PERCH_RETURN_IF_ERROR(RefuseFileReferences(text, file));
   // The CLI's loader reads a file: the text goes into a private directory under its name,

@@ -56,6 +56,8 @@ components:
             cells_complete: {type: integer}
             complete: {type: boolean}
             panels: {type: array, items: {type: object}, description: "as in envelope.json: configuration, surface_angle_deg, pitch_deg, normal_velocities, tangential_velocities"}
+            adaptive: {type: boolean, description: "an adaptive sweep (client/envelope/ADAPTIVE.md)"}
+            refined: {type: array, items: {type: object}, description: "adaptive sweeps: the refined points, as envelope.json's adaptive.refined (empty otherwise)"}
             cursor: {type: integer, description: "change-feed position this view is as of"}
     Cell:
       type: object
@@ -135,8 +137,10 @@ paths:
         Checked exactly as `perch submit` / `perch run` check it; a bad sweep gets 400 with
         the loader's file:line message (the file is named by `filename`, default sweep.yaml
         or sweep.json). `extends` and `model_file` are refused: they would name files on the
-        coordinator's machine (`perch submit` resolves them locally). Nothing is stored
-        unless the answer is 201.
+        coordinator's machine (`perch submit` resolves them locally). A resolved sweep (JSON
+        of perch.v1.SweepSpec with every configuration's `resolved_model`, as
+        `perch.Client(url).submit` sends it) is taken as it is, checked as a DDS submit.
+        Nothing is stored unless the answer is 201.
       security: [{bearer: []}]
       parameters:
         - {name: filename, in: query, schema: {type: string}, description: "name of the file in error messages"}
@@ -221,6 +225,18 @@ paths:
         "200": {description: event stream, content: {text/event-stream: {}}}
         "400": {$ref: '#/components/responses/Error'}
         "404": {$ref: '#/components/responses/Error'}
+        "503": {$ref: '#/components/responses/Error'}
+  /api/v1/events:
+    get:
+      summary: Server-sent events of the sweep list and the workers (the dashboard's picker and worker panel).
+      description: |
+        `event: sweeps` carries `{"sweeps": [SweepStatus...]}`: every sweep in the first
+        event, then only those whose status changed (at most every 0.5 s). `event: workers`
+        carries `{"workers": [Worker...]}`, the whole list, when it changed (at most every
+        1 s). A reconnecting client gets the whole list again. A comment line every 15 s
+        while nothing changes.
+      responses:
+        "200": {description: event stream, content: {text/event-stream: {}}}
         "503": {$ref: '#/components/responses/Error'}
   /api/v1/workers:
     get:

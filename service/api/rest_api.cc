@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -221,6 +222,11 @@ struct RestApi::Impl {
     j["complete"] = v->envelope.complete;
     j["panels"] = Json::array();
     for (const auto& p : v->envelope.panels) j["panels"].push_back(envelope::PanelJson(p));
+    // Adaptive sweeps: the refined points (envelope.json's adaptive.refined), drawn over
+    // the grid at their own size like envelope.png.
+    j["adaptive"] = v->envelope.adaptive;
+    j["refined"] = Json::array();
+    for (const auto& c : v->envelope.refined) j["refined"].push_back(envelope::CellJson(c));
     j["cursor"] = v->cursor;
     j["envelope"] = Json{{"csv", "envelope.csv"},
                          {"json", "envelope.json"},
@@ -317,6 +323,83 @@ struct RestApi::Impl {
         [this](bool) { --streams; });
   }
 
+  // The page's global feed (GET /api/v1/events): `sweeps` (the first event every sweep,
+  // then only the sweeps whose status changed) and `workers` (the alive workers, when they
+  // changed), each at most every `min_interval_ms`; nothing for the page to poll.
+  void Feed(const httplib::Request&, httplib::Response& res) {
+    if (streams.load() >= options.max_event_streams) {
+      return SendError(res, 503, "too many event streams open; close some dashboards");
+    }
+    struct State {
+      std::map<std::string, std::string> sweeps;  // sweep id -> status JSON last sent
+      std::string workers;
+      bool first = true;
+      uint64_t generation = 0;
+      int64_t last_sweeps_ms = 0, last_workers_ms = 0, last_write_ms = 0;
+    };
+    auto state = std::make_shared<State>();
+    ++streams;
+    res.set_header("Cache-Control", "no-cache");
+    res.set_header("X-Accel-Buffering", "no");
+    res.set_chunked_content_provider(
+        "text/event-stream",
+        [this, state](size_t, httplib::DataSink& sink) {
+          constexpr int64_t kMinIntervalMs = 500;
+          auto now_ms = [] {
+            return std::chrono::duration_cast<std::chrono::milliseconds>(
+                       std::chrono::steady_clock::now().time_since_epoch())
+                .count();
+          };
+          auto write = [&](const std::string& text) {
+            state->last_write_ms = now_ms();
+            return sink.write(text.data(), text.size());
+          };
+          if (stopping.load()) {
+            sink.done();
+            return true;
+          }
+          const int64_t now = now_ms();
+          if (state->first || now - state->last_sweeps_ms >= kMinIntervalMs) {
+            auto list = source->ListSweeps();
+            if (!list.ok()) return false;
+            Json changed = Json::array();
+            for (const auto& st : *list) {
+              Json j = StatusJson(st);
+              std::string text = j.dump();
+              std::string& last = state->sweeps[st.sweep_id()];
+              if (text == last) continue;
+              last = std::move(text);
+              changed.push_back(std::move(j));
+            }
+            if (state->first || !changed.empty()) {
+              state->last_sweeps_ms = now;
+              if (!write("event: sweeps\ndata: " + Json{{"sweeps", changed}}.dump() + "\n\n")) {
+                return false;
+              }
+            }
+          }
+          if (state->first || now - state->last_workers_ms >= 2 * kMinIntervalMs) {
+            auto list = source->Workers();
+            if (!list.ok()) return false;
+            Json j = Json::array();
+            for (const auto& w : *list) j.push_back(WorkerJson(w));
+            std::string text = Json{{"workers", j}}.dump();
+            if (state->first || text != state->workers) {
+              state->last_workers_ms = now;
+              state->workers = text;
+              if (!write("event: workers\ndata: " + text + "\n\n")) return false;
+            }
+          }
+          state->first = false;
+          state->generation = source->WaitForChange(state->generation, 1000);
+          if (now_ms() - state->last_write_ms > options.keepalive_s * 1000) {
+            if (!write(": keep-alive\n\n")) return false;
+          }
+          return sink.is_writable();
+        },
+        [this](bool) { --streams; });
+  }
+
   void Register(httplib::Server& server) {
     server.set_payload_max_length(options.max_body_bytes);
     // SSE streams hold a thread each: more than httplib's default 8.
@@ -383,6 +466,8 @@ struct RestApi::Impl {
                  res.set_header("Content-Disposition", "inline; filename=\"" + name + "\"");
                  res.set_content(*bytes, ContentTypeOf(name).c_str());
                });
+    server.Get("/api/v1/events",
+               [this](const httplib::Request& req, httplib::Response& res) { Feed(req, res); });
     server.Get("/api/v1/workers", [this](const httplib::Request&, httplib::Response& res) {
       auto list = source->Workers();
       if (!list.ok()) return SendStatus(res, list.status());
@@ -404,7 +489,8 @@ struct RestApi::Impl {
                                     {R"(/api/v1/sweeps/([^/]+)/cancel)", "POST"},
                                     {R"(/api/v1/sweeps/([^/]+)/events)", "GET"},
                                     {R"(/api/v1/sweeps/([^/]+)/(envelope[a-z.-]*))", "GET"},
-                                    {"/api/v1/workers", "GET"}};
+                                    {"/api/v1/workers", "GET"},
+                                    {"/api/v1/events", "GET"}};
     for (const Route& r : kRoutes) {
       const std::string allow = r.allow;
       auto refuse = [allow](const httplib::Request& req, httplib::Response& res) {

@@ -111,6 +111,14 @@ def check_all(docs, entrypoint_text):
     check(cenv.get("PERCH_METRICS_ADDRESS") == "0.0.0.0", "metrics must listen on 0.0.0.0 for the kubelet's probes")
     for sp in svc["spec"]["ports"]:
         check(sp["targetPort"] in ("metrics", port), f"Service port targets {sp['targetPort']}")
+    # The REST API and dashboard: on, on the pod's loopback only (kubectl port-forward), no
+    # Service port or containerPort exposing it.
+    api = int(cenv.get("PERCH_API_PORT", "0"))
+    check(api > 0, "coordinator: PERCH_API_PORT not set (the REST API and dashboard are off)")
+    check(cenv.get("PERCH_API_ADDRESS") == "127.0.0.1", "the API must listen on 127.0.0.1 only")
+    check(api not in cports.values() and all(sp.get("port") != api and sp["targetPort"] != api
+                                             for sp in svc["spec"]["ports"]),
+          "the API port is exposed (containerPort or Service)")
     for probe in ("readinessProbe", "livenessProbe"):
         g = coord.get(probe, {}).get("httpGet")
         check(g is not None and g["path"] == "/healthz", f"coordinator {probe}: not httpGet /healthz")

@@ -36,6 +36,12 @@ def check_compose(doc):
     check("replicas" in worker.get("deploy", {}), "workers: no deploy.replicas")
     port = ce.get("PERCH_METRICS_PORT")
     check(any(p.endswith(f":{port}") for p in coord.get("ports", [])), f"metrics port {port} not published")
+    # The REST API and dashboard: on, published on the host's loopback only.
+    api = ce.get("PERCH_API_PORT")
+    check(api and int(api) > 0, "coordinator: PERCH_API_PORT not set (the API and dashboard are off)")
+    published = [p for p in coord.get("ports", []) if p.endswith(f":{api}")]
+    check(published and all(p.startswith("127.0.0.1:") for p in published),
+          f"API port {api}: published {published}, must be on 127.0.0.1 only")
     for svc in s.values():
         b = svc.get("build", {})
         ctx = os.path.normpath(os.path.join(os.path.dirname(COMPOSE), b.get("context", ".")))
@@ -56,6 +62,9 @@ def broken_copies_are_rejected():
     expect_failure("peer", check_compose, m(lambda s: s["worker"]["environment"].update(PERCH_PEERS="127.0.0.1")))
     expect_failure("no volume", check_compose, m(lambda s: s["coordinator"].pop("volumes")))
     expect_failure("env typo", check_compose, m(lambda s: s["worker"]["environment"].update(PERCH_THREAD="2")))
+    expect_failure("API off", check_compose, m(lambda s: s["coordinator"]["environment"].pop("PERCH_API_PORT")))
+    expect_failure("API on every interface", check_compose,
+                   m(lambda s: s["coordinator"].update(ports=[p.replace("127.0.0.1:", "") for p in s["coordinator"]["ports"]])))
 
 
 def docker_compose_config():

@@ -11,6 +11,7 @@ import subprocess
 import xml.etree.ElementTree as ET
 
 from deploylib import DEPLOY, harness
+from api_client import request, wait_api
 from harness import check, identical, cells_exact
 
 ENTRY = os.path.join(DEPLOY, "docker", "entrypoint.sh")
@@ -52,8 +53,10 @@ def check_written_config(path):
 def test(c):
     coord_dir = os.path.join(c.tmp, "coord-run")
     db = os.path.join(c.tmp, "state", "perch.sqlite")  # the entrypoint creates state/
+    api_port = 20000 + c.domain
     env = entry_env(c, coord_dir, PERCH_DB=db, PERCH_METRICS_PORT=str(c.metrics_port),
-                    PERCH_METRICS_ADDRESS="127.0.0.1", PERCH_LOG_JSON="1")
+                    PERCH_METRICS_ADDRESS="127.0.0.1", PERCH_LOG_JSON="1",
+                    PERCH_API_PORT=str(api_port))
     c.coordinator = start_via_entry(c, "coordinator", env, "coordinator")
     c.wait_metrics()
     c.db = db
@@ -62,6 +65,18 @@ def test(c):
     check(exe.endswith("/perch-coordinator"), f"entrypoint did not exec the coordinator: {exe}")
     check_written_config(os.path.join(coord_dir, "cyclonedds.xml"))
     print("ok   coordinator via entrypoint: config written (lo, no multicast, peer 127.0.0.1), exec'd")
+    # PERCH_API_PORT: the REST API on 127.0.0.1 (the default address), the token beside the
+    # database, mode 0600.
+    wait_api(api_port)
+    info = request(api_port, "GET", "/api/v1").json()
+    check(info["source"] == "coordinator" and not info["read_only"], f"/api/v1: {info}")
+    listening = subprocess.run(["ss", "-Htln", f"sport = :{api_port}"], capture_output=True,
+                               text=True).stdout.split()
+    check(f"127.0.0.1:{api_port}" in listening, f"the API does not listen on 127.0.0.1 only: {listening}")
+    token = db + ".api-token"
+    check(os.path.isfile(token) and os.stat(token).st_mode & 0o777 == 0o600,
+          f"{token}: missing or not mode 0600")
+    print(f"ok   PERCH_API_PORT: API on 127.0.0.1:{api_port}, token beside the database (0600)")
 
     for i in (1, 2):
         wenv = entry_env(c, os.path.join(c.tmp, f"w{i}-run"), PERCH_ROLE="worker",

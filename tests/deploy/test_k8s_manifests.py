@@ -57,7 +57,17 @@ def broken_copies_are_rejected():
         c = k8slib.one(objs, "Deployment")["spec"]["template"]["spec"]["containers"][0]
         c["env"].append({"name": "PERCH_WAIT_FOR_PEER", "value": "1"})
 
-    for fn in (multicast, wrong_peer, bad_xml, selector, port, no_pvc, typo_env):
+    def api_open(objs):
+        c = k8slib.one(objs, "StatefulSet")["spec"]["template"]["spec"]["containers"][0]
+        for e in c["env"]:
+            if e["name"] == "PERCH_API_ADDRESS":
+                e["value"] = "0.0.0.0"
+
+    def api_off(objs):
+        c = k8slib.one(objs, "StatefulSet")["spec"]["template"]["spec"]["containers"][0]
+        c["env"] = [e for e in c["env"] if e["name"] != "PERCH_API_PORT"]
+
+    for fn in (multicast, wrong_peer, bad_xml, selector, port, no_pvc, typo_env, api_open, api_off):
         expect_failure(fn.__name__, k8slib.check_all, mutated(fn), ENTRY)
 
 

@@ -83,6 +83,13 @@ def units_hardened():
     coord = open(os.path.join(DEPLOY, "systemd/perch-coordinator.service")).read()
     check("StateDirectory=perch" in coord and "DynamicUser=yes" in coord, "coordinator: state directory / user")
     check("--db %S/perch/perch.sqlite" in coord, "coordinator database not in its StateDirectory")
+    # The REST API and dashboard: on, on 127.0.0.1, the token beside the database.
+    check(re.search(r"--api-port \$\{PERCH_API_PORT\}", coord) and
+          re.search(r"^Environment=PERCH_API_PORT=[1-9]\d*$", coord, re.M), "coordinator: no --api-port")
+    check(re.search(r"--api-address \$\{PERCH_API_ADDRESS\}", coord) and
+          "Environment=PERCH_API_ADDRESS=127.0.0.1" in coord, "coordinator: the API is not on 127.0.0.1")
+    check("--api-token-file %S/perch/perch.sqlite.api-token" in coord,
+          "coordinator: the API token is not kept beside the database")
 
 
 def reinstall_keeps_settings_and_prefix_usr():
@@ -132,6 +139,30 @@ def manual_and_completion_installed():
             check(os.stat(f).st_mode & 0o777 == 0o644, f"{f} not 0644")
 
 
+def python_package_installed():
+    """`import perch` with Debian's /usr/bin/python3 from the installed site directory
+    (staged here: the root's copy of it on PYTHONPATH), the same version as the build."""
+    ver = subprocess.run(["/usr/bin/python3", "-c", "import sys; print('%d.%d' % sys.version_info[:2])"],
+                         capture_output=True, text=True, check=True).stdout.strip()
+    for prefix, site in (("/usr/local", f"usr/local/lib/python{ver}/dist-packages"),
+                         ("/usr", "usr/lib/python3/dist-packages")):
+        root = install("--prefix", prefix)
+        pkg = os.path.join(root, site, "perch")
+        check(os.path.isfile(os.path.join(pkg, "__init__.py")), f"{prefix}: no perch package in {site}")
+        for f in os.listdir(pkg):
+            check(os.stat(os.path.join(pkg, f)).st_mode & 0o777 == 0o644, f"{prefix}: {f} not 0644")
+        r = subprocess.run(["/usr/bin/python3", "-c", "import perch; print(perch.__file__, "
+                            "perch.simulate(vn=1.4, vt=0.3).outcome)"], capture_output=True, text=True,
+                           env={"PATH": "/usr/bin:/bin", "PYTHONPATH": os.path.join(root, site)},
+                           cwd=root, timeout=60)
+        check(r.returncode == 0 and r.stdout.split() == [os.path.join(pkg, "__init__.py"), "success"],
+              f"{prefix}: installed perch: {r.stdout} {r.stderr}")
+    # The site directory of /usr/local is on Debian's python3 path (no PYTHONPATH needed).
+    r = subprocess.run(["/usr/bin/python3", "-c", "import sys; print('\\n'.join(sys.path))"],
+                       capture_output=True, text=True, env={"PATH": "/usr/bin:/bin"})
+    check(f"/usr/local/lib/python{ver}/dist-packages" in r.stdout.split("\n"), f"sys.path: {r.stdout}")
+
+
 def installed_entrypoint_runs():
     root = install()
     bindir = os.path.join(root, "usr/local/bin")
@@ -145,7 +176,8 @@ if __name__ == "__main__":
     try:
         run_checks("deploy-systemd-install", [files_in_place, units_verify_clean, units_hardened,
                                               reinstall_keeps_settings_and_prefix_usr, bad_arguments_refused,
-                                              manual_and_completion_installed, installed_entrypoint_runs])
+                                              manual_and_completion_installed, python_package_installed,
+                                              installed_entrypoint_runs])
     finally:
         for r in ROOTS:
             shutil.rmtree(r, ignore_errors=True)

@@ -8,10 +8,13 @@ back from the canvas pixels) as the sweep fills. hover: the tooltip of known cel
 k/n and interval of envelope.csv (written by `perch envelope ID --out`, not by the page).
 compare: two sweeps side by side, the gained/lost counts equal to those computed here from
 the two envelope.csv files. serve: `perch serve DIR DIR` (read-only, no coordinator) shows
-`perch run`'s envelopes with the right k/n and refuses submits. Each case saves screenshots in
+`perch run`'s envelopes with the right k/n and refuses submits. adaptive: an adaptive
+envelope's refined points through `perch serve`, at their size and colour, hover k/n. feed:
+the sweep list and workers arrive by /api/v1/events, nothing polled. Each case saves screenshots in
 $PERCH_TEST_OUTPUT (default: the build's test-output/web)."""
 
 import csv
+import json
 import os
 import re
 import subprocess
@@ -109,6 +112,22 @@ class Browser:
         ActionChains(self.driver).move_to_element_with_offset(canvas, int(round(dx)), int(round(dy))).perform()
         self.wait("the tooltip", "const t = document.getElementById('tooltip'); return t.style.display === 'block' && "
                   f"t.dataset.cell === '{cell}'", timeout=10)
+        return self.driver.find_element(By.ID, "tooltip").text
+
+    def hover_point(self, view, i):
+        """Moves the mouse over refined point `i`; returns the tooltip's text."""
+        self.js("const v = window.perch.views[arguments[0]], c = v.refinedCenter(arguments[1]);"
+                "v.panels[c.panel].canvas.scrollIntoView({block: 'center'})", view, i)
+        c = self.js("return window.perch.views[arguments[0]].refinedCenter(arguments[1])", view, i)
+        canvas = self.driver.find_elements(
+            By.CSS_SELECTOR, f".sweep:nth-of-type({view + 1}) canvas")[c["panel"]]
+        rect = self.js("const b = arguments[0].getBoundingClientRect(); return [b.left, b.top, b.width, b.height]",
+                       canvas)
+        ActionChains(self.driver).move_to_element_with_offset(
+            canvas, int(round(c["x"] - (rect[0] + rect[2] / 2))),
+            int(round(c["y"] - (rect[1] + rect[3] / 2)))).perform()
+        self.wait("the tooltip", "const t = document.getElementById('tooltip'); return t.style.display === 'block' && "
+                  f"t.dataset.cell === 'r{i}'", timeout=10)
         return self.driver.find_element(By.ID, "tooltip").text
 
     def quit(self):
@@ -312,8 +331,113 @@ def case_serve(c, browser):
           "console errors")
 
 
+ADAPTIVE = """extends: $SRC/client/examples/vertical-wall.yaml
+name: serve-adaptive
+normal_velocity: {min: 0.4, max: 3.4, count: 11}
+tangential_velocity: {min: 0.0, max: 1.0, count: 5}
+adaptive: {levels: [0.5], min_samples: 10, max_samples: 60, depth: 2}
+"""
+
+
+def case_adaptive(c, browser):
+    """An adaptive sweep's refined points (envelope.json's adaptive.refined) through `perch
+    serve`: every one drawn at its own size (the grid spacing halved per level of depth)
+    in its outcome's colour, and hover shows its k/n."""
+    d = os.path.join(c.tmp, "adaptive")
+    c.run_embedded(c.write_sweep("adaptive.yaml", ADAPTIVE), d)
+    doc = json.load(open(os.path.join(d, "envelope.json")))
+    refined = doc["adaptive"]["refined"]
+    check(len(refined) >= 4 and {r["depth"] for r in refined} == {1, 2},
+          f"the sweep refined {len(refined)} points at depths "
+          f"{sorted({r['depth'] for r in refined})}; the test needs both levels")
+    serve = c.start("serve", [f"{c.bin}/perch", "serve", d, "--port", "0"])
+    line = c.wait_until("perch serve's address", lambda: re.search(
+        r"http://127\.0\.0\.1:(\d+)/", open(serve.log_path).read()), timeout=20)
+    port = int(line.group(1))
+    browser.open(f"http://127.0.0.1:{port}/#sweep=adaptive")
+    browser.wait("every cell", "return window.perch.views[0].ended && "
+                 f"window.perch.views[0].cells.size === {len(doc['cells'])}")
+    time.sleep(0.3)
+    check(browser.js("return window.perch.views[0].refined.length") == len(refined),
+          "refined points on the page differ from envelope.json's")
+    cell_w = browser.js("return window.perch.views[0].panels[0].cw")
+    # The finest points are drawn on top: check the last point of each depth whose centre no
+    # finer point covers, its size, colour and tooltip.
+    checked = 0
+    for depth in (1, 2):
+        for i in reversed(range(len(refined))):
+            r = refined[i]
+            if r["depth"] != depth or r["n"] == 0:
+                continue
+            centre = browser.js(f"return window.perch.views[0].refinedCenter({i})")
+            covered = browser.js(f"""const v = window.perch.views[0], p = v.panels[0];
+                const c = v.refinedCenter({i}), b = p.canvas.getBoundingClientRect();
+                const hit = v.refinedAt(p, c.x - b.left, c.y - b.top); return hit ? hit.i : -1""")
+            if covered != i:
+                continue
+            want_w = cell_w * 0.5 ** depth
+            check(abs(centre["w"] - want_w) < 1e-6, f"refined point {i} (depth {depth}) drawn "
+                  f"{centre['w']} px wide, expected {want_w} (a grid cell is {cell_w})")
+            pixel = browser.js("""const v = window.perch.views[0], c = v.refinedCenter(arguments[0]);
+                const p = v.panels[c.panel], b = p.canvas.getBoundingClientRect();
+                const d = p.canvas.getContext('2d').getImageData(Math.floor((c.x - b.left) * p.dpr),
+                    Math.floor((c.y - b.top) * p.dpr), 1, 1).data; return [d[0], d[1], d[2]];""", i)
+            dom = "success" if r["p_hat"] >= 0.5 or not r["dominant_failure"] else r["dominant_failure"]
+            strength = 0.25 + 0.75 * min(1, abs(2 * r["p_hat"] - 1))
+            rgb = browser.js(f"return COLOURS['{dom}']")
+            want = [round(255 * (1 - strength * (1 - x))) for x in rgb]
+            check(all(abs(a - b) <= 3 for a, b in zip(pixel, want)),
+                  f"refined point {i} drawn {pixel}, expected {want} ({dom}, p {r['p_hat']})")
+            text = browser.hover_point(0, i)
+            m = re.search(r"k/n = (\d+)/(\d+)", text)
+            check(m and (int(m.group(1)), int(m.group(2))) == (r["k"], r["n"]),
+                  f"refined point {i}: tooltip {text!r}, envelope.json says {r['k']}/{r['n']}")
+            check(f"depth {depth}" in text and "valid interval" in text, f"tooltip {text!r}")
+            print(f"ok   refined point {i} (depth {depth}, v_n {r['normal_velocity']:.3f}, v_t "
+                  f"{r['tangential_velocity']:.3f}): {centre['w']:.1f} px wide, {dom}, tooltip "
+                  f"k/n {r['k']}/{r['n']} as envelope.json")
+            checked += 1
+            break
+    check(checked == 2, "no uncovered refined point of each depth to check")
+    browser.screenshot("refined")
+    errors = browser.console_errors()
+    check(not errors, f"console errors: {errors}")
+    print(f"ok   {len(refined)} refined points drawn over the {len(doc['cells'])}-cell grid")
+
+
+def case_feed(c, browser):
+    """The sweep list and the workers come by /api/v1/events (nothing polled): a sweep
+    submitted after the page loaded appears in the picker and its state changes to
+    complete there, workers appear and leave, and the page fetches neither /api/v1/sweeps
+    nor /api/v1/workers."""
+    co = Coordinated(c, 1)
+    first = co.submit(sweep_text(c.src, "feed-first", 4))
+    check(c.watch(first).returncode == 0, "sweep did not complete")
+    browser.open(co.url + f"#sweep={first}")
+    browser.wait("the worker", "return document.getElementById('workers').textContent.includes('w1@')")
+    second = co.submit(sweep_text(c.src, "feed-second", 60))
+    browser.wait("the new sweep in the picker", "return [...document.getElementById('pick').options]"
+                 f".some(o => o.value === '{second}' && o.textContent.includes('running'))", timeout=30)
+    browser.screenshot("running")
+    c.start_worker("w2")
+    browser.wait("the second worker", "return document.getElementById('workers').textContent.includes('w2@')",
+                 timeout=30)
+    browser.wait("the new sweep complete in the picker", "return [...document.getElementById('pick').options]"
+                 f".some(o => o.value === '{second}' && o.textContent.includes('complete 100%'))", timeout=300)
+    browser.screenshot("complete")
+    fetched = browser.js("""return performance.getEntriesByType('resource').map(e => new URL(e.name).pathname)
+        .filter(p => p === '/api/v1/sweeps' || p === '/api/v1/workers')""")
+    check(not fetched, f"the page polled: {fetched}")
+    feed = browser.js("return window.perch.feed")
+    check(feed["sweeps"] >= 2 and feed["workers"] >= 2, f"feed events {feed}")
+    errors = browser.console_errors()
+    check(not errors, f"console errors: {errors}")
+    print(f"ok   sweep list and workers by /api/v1/events ({feed['sweeps']} sweeps events, "
+          f"{feed['workers']} workers events), no request to /api/v1/sweeps or /api/v1/workers")
+
+
 CASES = {"live": (case_live, 82), "hover": (case_hover, 83), "compare": (case_compare, 84),
-         "serve": (case_serve, 85)}
+         "serve": (case_serve, 85), "adaptive": (case_adaptive, 86), "feed": (case_feed, 87)}
 
 
 def run(case):

@@ -1,5 +1,6 @@
 """Argument conversion shared by the perch modules."""
 
+import json
 import os
 
 
@@ -35,7 +36,26 @@ def name_list(values):
     return [str(v) for v in values]
 
 
+def _plain(value):
+    """NumPy scalars and arrays in a model dict, as JSON values."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"model: {type(value).__name__} {value!r} is not a number, string, list "
+                    "or dict")
+
+
+def model_text(model):
+    """A model= dict as the YAML (JSON) text the loader reads; messages call it ``model``
+    and its lines are those of ``json.dumps(model, indent=2)``."""
+    return json.dumps(model, indent=2, default=_plain)
+
+
 def model_arguments(model, gripper, sets, effects):
-    """Keyword arguments of the extension's model source (cli::ModelSource)."""
-    return dict(model_file=path_string(model), gripper=gripper or "", sets=set_strings(sets),
-                effects=name_list(effects))
+    """Keyword arguments of the extension's model source (cli::ModelSource): ``model`` a
+    path (str or os.PathLike) or a dict (the model YAML's keys, nested or dotted)."""
+    if isinstance(model, dict):
+        file, text = "", model_text(model)
+    else:
+        file, text = path_string(model), ""
+    return dict(model_file=file, model_text=text, gripper=gripper or "",
+                sets=set_strings(sets), effects=name_list(effects))

@@ -41,6 +41,8 @@ def synth(design, effects=None, seed=1, out=None, traces=None, wear=0.0, perturb
 
     Raises:
         perch.InputError: a bad design (file:line) or effect setting.
+        KeyboardInterrupt: Ctrl-C: the simulations stop at their next trajectory and the
+            partial trials file is removed (as ``perch run`` stops on Ctrl-C).
     """
     if out is None:
         handle, out = tempfile.mkstemp(prefix="perch-synth-", suffix=".csv")
@@ -124,7 +126,8 @@ def calibrate(trials, model=None, out=None, scatter=(0.05, 0.05, 2.0), samples=6
     Args:
         trials: a trials DataFrame (:func:`synth`, :func:`read_trials`, or your own with the
             columns of TRIALS_FORMAT.md) or a trials CSV path.
-        model: model YAML overlay (default: the paper's model).
+        model: model YAML overlay, a path or a dict (written to ``out/model-given.yaml``,
+            which messages then name; default: the paper's model).
         out: output directory (default: a new temporary directory; see ``result.dir``).
         scatter: launcher scatter, 1 sigma: (v_n m/s, v_t m/s, pitch deg).
         samples: Monte Carlo samples per condition.
@@ -144,12 +147,22 @@ def calibrate(trials, model=None, out=None, scatter=(0.05, 0.05, 2.0), samples=6
 
     Raises:
         perch.InputError: bad trials (file:line and the column), model or options.
+        KeyboardInterrupt: Ctrl-C: the fit stops at its next trajectory, no result is
+            written (files of stages already done may remain in ``out``).
     """
     import pandas as pd
 
     if out is None:
         out = tempfile.mkdtemp(prefix="perch-calibrate-")
     out = path_string(out)
+    if isinstance(model, dict):
+        from ._common import model_text
+
+        os.makedirs(out, exist_ok=True)
+        given = os.path.join(out, "model-given.yaml")
+        with open(given, "w") as f:
+            f.write(model_text(model) + "\n")
+        model = given
     temporary = None
     if isinstance(trials, pd.DataFrame):
         if "path" in trials.attrs:

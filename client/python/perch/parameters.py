@@ -1,4 +1,4 @@
-"""The model's parameters: :func:`params`."""
+"""The model's parameters and the effect library: :func:`params`, :func:`effects`."""
 
 import json
 
@@ -12,7 +12,8 @@ def params(prefix="", model=None, gripper=None, set=None, effects=None):
     Args:
         prefix: only parameters whose dotted name starts with this (``"foam"``).
         model, gripper, set, effects: whose values to show in ``value`` (as in
-            :func:`perch.simulate`); ``default`` is always the paper model's.
+            :func:`perch.simulate`: ``model`` a path or a dict); ``default`` is always the
+            paper model's.
 
     Returns:
         pandas.DataFrame indexed by ``name`` (the key ``set=``, model YAML and sweep
@@ -45,3 +46,51 @@ def params(prefix="", model=None, gripper=None, set=None, effects=None):
         "description": [p["doc"] for p in rows],
     })
     return df.set_index("name")
+
+
+def effects(name=None):
+    """The library of model effects (``perch effects --json``, from the schema's options in
+    effects.proto): what ``effects=`` switches on and ``perch.calibrate`` tries.
+
+    Args:
+        name: only this effect.
+
+    Returns:
+        pandas.DataFrame, one row per effect parameter (an effect without parameters has
+        one row with ``parameter`` None), in the library's order, with columns ``effect``,
+        ``parameter`` (``effects=["NAME.PARAM=VALUE"]`` sets it), ``unit``, ``min``,
+        ``max`` (the accepted range), ``typical`` (the value ``effects=["NAME"]`` uses),
+        ``description`` (of the parameter), ``changes_outcomes`` (False: the effect only
+        changes force traces), ``signature`` (what it does to trials) and
+        ``effect_description``.
+
+    Raises:
+        perch.InputError: no effect is called ``name``.
+    """
+    import pandas as pd
+
+    library = json.loads(_perch.effects_json())["effects"]
+    if name is not None:
+        library = [e for e in library if e["name"] == name]
+        if not library:
+            from .errors import InputError
+            names = ", ".join(e["name"] for e in json.loads(_perch.effects_json())["effects"])
+            raise InputError(f"no effect '{name}' (the library: {names})")
+    rows = []
+    for e in library:
+        common = dict(effect=e["name"], changes_outcomes=e["changes_outcomes"],
+                      signature=e["signature"], effect_description=e["doc"])
+        for p in e["parameters"] or [None]:
+            row = dict(effect=e["name"])
+            if p is None:
+                row.update(parameter=None, unit="", min=float("nan"), max=float("nan"),
+                           typical=float("nan"), description="")
+            else:
+                row.update(parameter=p["name"], unit=p["unit"], min=float(p["range"][0]),
+                           max=float(p["range"][1]), typical=float(p["typical"]),
+                           description=p["doc"])
+            row.update(common)
+            rows.append(row)
+    return pd.DataFrame(rows, columns=["effect", "parameter", "unit", "min", "max", "typical",
+                                       "description", "changes_outcomes", "signature",
+                                       "effect_description"])

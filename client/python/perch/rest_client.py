@@ -12,6 +12,8 @@ import urllib.error
 import urllib.parse
 import urllib.request
 
+from . import _perch
+
 from .client import Client
 from .envelopes import _sweep_source, load_sweep, read_envelope
 from .errors import InputError, PerchError
@@ -71,21 +73,24 @@ class RestClient:
 
     # --- the same methods as the DDS client ---------------------------------------------
     def submit(self, sweep, set=None):
-        """Submits a sweep (path, YAML text or dict; checked here first, as ``perch
-        submit`` checks it) and returns its id. The API takes the sweep's text: sweeps that
-        ``extends`` another file or name a ``model_file`` are refused by the coordinator
-        (they would read files on its machine)."""
-        if set:
-            raise InputError("perch.Client(url).submit: set= is not sent over the REST API; "
-                             "put the values in the sweep's own `set:`")
-        load_sweep(sweep)  # the CLI's checks and messages, before anything is sent
-        text, is_text, source = _sweep_source(sweep)
-        if not is_text:
-            with open(text) as f:
-                text = f.read()
-        name = urllib.parse.quote(os.path.basename(source))
-        reply = self._json("POST", f"/api/v1/sweeps?filename={name}", body=text,
-                           content_type="application/yaml", auth=True)
+        """Submits a sweep (path, YAML text or dict) and returns its id.
+
+        The sweep is read here by the command line's own loader (as ``perch submit`` reads
+        it): ``extends``, ``model_file``, ``effects``, ``set`` and ``set=`` (``--set``) are
+        resolved where the files are, and the self-contained spec (every configuration's
+        model inlined) is sent as JSON; the coordinator stores it exactly as a ``perch
+        submit`` over DDS. Bad input raises here with the loader's file:line message,
+        before anything is sent.
+        """
+        if isinstance(sweep, _perch.Sweep):
+            loaded, name = sweep, "sweep.json"
+        else:
+            loaded = load_sweep(sweep, set)
+            _, is_text, source = _sweep_source(sweep)
+            name = "sweep.json" if is_text else os.path.basename(source)
+        name = urllib.parse.quote(name)
+        reply = self._json("POST", f"/api/v1/sweeps?filename={name}", body=loaded.json(),
+                           content_type="application/json", auth=True)
         return reply["sweep_id"]
 
     def status(self, sweep_id=None):

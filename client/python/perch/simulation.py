@@ -155,8 +155,9 @@ def simulate(surface="vertical", vn=1.4, vt=0.0, pitch=0.0, pitch_rate=0.0, grip
         pitch_rate: pitch rate at touchdown, deg/s.
         gripper: gripper preset, ``"dry-adhesive"`` or ``"microspine"`` (default: the
             model's, dry-adhesive).
-        model: path of a model YAML overlay (only the keys you change;
-            ``perch.params()`` lists them).
+        model: a model YAML overlay (only the keys you change; ``perch.params()`` lists
+            them): its path, or the same as a dict (``{"foam": {"normal_damping": 4.2}}``),
+            checked exactly as the file would be (messages call it ``model``).
         set: parameter overrides, a dict ``{"foam.normal_damping": 4.2}`` or a list of
             ``"key.path=value"`` strings, applied last (as ``--set``).
         effects: names of library effects to switch on (``["pad_slip"]``; ``perch effects``

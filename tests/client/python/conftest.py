@@ -21,9 +21,9 @@ def cli(*args, check=True, **kw):
     return r
 
 
-def cli_error(command, *args):
+def cli_error(command, *args, **kw):
     """The message the CLI prints for bad input (exit 2), without 'perch COMMAND: '."""
-    r = cli(command, *args, check=False)
+    r = cli(command, *args, check=False, **kw)
     assert r.returncode == 2, (r.returncode, r.stderr)
     prefix = f"perch {command}: "
     assert r.stderr.startswith(prefix), r.stderr

@@ -82,3 +82,70 @@ def test_calibrate_bad_trials_raise_file_and_line(tmp_path):
     assert f"{bad}:3" in str(e.value)
     assert str(e.value) == cli_error("calibrate", "--measured", bad, "--out", tmp_path / "o",
                                      "--score-only")
+
+
+# Ctrl-C: a real SIGINT to a child process running perch.synth / perch.calibrate (as the
+# perch.run test does). The work stops at its next trajectory, KeyboardInterrupt is raised,
+# nothing half-written is left, and the next call in the same process runs normally.
+INTERRUPT_CHILD = r"""
+import json, os, sys, time
+import perch
+what, design, out = sys.argv[1], sys.argv[2], sys.argv[3]
+def started(line=None):
+    if not getattr(started, "said", False):
+        started.said = True
+        print("started", flush=True)
+t0 = time.time()
+try:
+    if what == "synth":
+        started()
+        perch.synth(design, seed=2, trials=20000, out=os.path.join(out, "big.csv"))
+    else:
+        perch.calibrate(os.path.join(out, "trials.csv"), out=os.path.join(out, "cal"),
+                        samples=4000, bootstrap=50, candidates=["pad_slip"],
+                        base_shifts=["none"], envelopes=False, log=started)
+    print(json.dumps({"interrupted": False}), flush=True)
+except KeyboardInterrupt as e:
+    stopped = time.time() - t0
+    # The same process goes on: a small synth equal to the CLI's.
+    perch.synth(design, seed=3, trials=2, out=os.path.join(out, "after.csv"))
+    print(json.dumps({"interrupted": True, "is_keyboard": type(e) is KeyboardInterrupt,
+                      "seconds": stopped}), flush=True)
+"""
+
+
+def _interrupt(tmp_path, what):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    child = subprocess.Popen([sys.executable, "-c", INTERRUPT_CHILD, what, DESIGN,
+                              str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    try:
+        assert child.stdout.readline().strip() == "started", child.stderr.read()
+        time.sleep(1.0)  # well inside the work (it takes minutes uninterrupted)
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=120)
+    finally:
+        child.kill()
+    assert child.returncode == 0, err
+    r = json.loads(out.strip().splitlines()[-1])
+    assert r["interrupted"] and r["is_keyboard"], r
+    cli("synth", "--design", DESIGN, "--seed", 3, "--trials", 2, "--out", tmp_path / "cli.csv")
+    assert (tmp_path / "after.csv").read_bytes() == (tmp_path / "cli.csv").read_bytes()
+    print(f"\n{what}: KeyboardInterrupt {r['seconds']:.1f} s after the start")
+    return r
+
+
+def test_ctrl_c_stops_synth_cleanly(tmp_path):
+    _interrupt(tmp_path, "synth")
+    assert not (tmp_path / "big.csv").exists()  # no partial trials file
+
+
+def test_ctrl_c_stops_calibrate_cleanly(tmp_path):
+    perch.synth(DESIGN, effects=["pad_slip.max_travel=0.004"], seed=1, trials=4,
+                out=tmp_path / "trials.csv")
+    _interrupt(tmp_path, "calibrate")
+    assert not (tmp_path / "cal" / "calibration.json").exists()  # no result written

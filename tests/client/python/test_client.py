@@ -136,3 +136,46 @@ def test_rest_client_submits_follows_events_and_fetches_the_envelope(api_cluster
     with pytest.raises(perch.InputError, match="HTTP 404"):
         client.status("no-such-sweep")
     assert len(client.status()) == 1  # nothing else was stored
+
+
+def test_rest_client_inlines_extends_model_file_and_set(api_cluster, tmp_path):
+    """A sweep that `extends` another file and names a `model_file` (which the API refuses
+    as text: they would be read on the coordinator's machine) is read here by the CLI's
+    loader and sent resolved, as `perch submit` sends it over DDS: the coordinator's
+    envelope equals `perch run --set` of the same file, value for value."""
+    from api_client import request, wait_api
+
+    port = 20000 + api_cluster.domain
+    api_cluster.start_coordinator(args=["--api-port", str(port)])
+    wait_api(port)
+    api_cluster.start_worker("w1", threads=2)
+    api_cluster.wait_workers(1)
+    (tmp_path / "stiff-foam.yaml").write_text("foam:\n  stiffness: 900\n")
+    sweep = tmp_path / "inlined.yaml"
+    sweep.write_text(small_sweep_text("inlined", samples=10, vn_count=6, vt_count=2,
+                                      extra="model_file: stiff-foam.yaml\n"))
+    token = open(api_cluster.db + ".api-token").read().strip()
+    # The raw API refuses the text, naming the key and line.
+    r = request(port, "POST", "/api/v1/sweeps?filename=inlined.yaml", sweep.read_text(),
+                {"Authorization": f"Bearer {token}", "Content-Type": "application/yaml"})
+    assert r.status == 400 and r.json()["error"].startswith("inlined.yaml:1:1: extends:"), r.body
+    client = perch.Client(f"http://127.0.0.1:{port}", token=token)
+    sweep_id = client.submit(sweep, set={"foam.normal_damping": 3.0})
+    env = client.wait(sweep_id, interval=0.2)
+    cli("run", sweep, "--set", "foam.normal_damping=3.0", "--out", tmp_path / "cli", "--quiet")
+    expected = pd.read_csv(tmp_path / "cli" / "envelope.csv")
+    pd.testing.assert_frame_equal(env.cells, expected, check_exact=True)
+    # The model file changed the envelope (the test would prove nothing otherwise).
+    without = tmp_path / "without.yaml"
+    without.write_text(small_sweep_text("inlined", samples=10, vn_count=6, vt_count=2))
+    cli("run", without, "--set", "foam.normal_damping=3.0", "--out", tmp_path / "without",
+        "--quiet")
+    assert not env.cells.equals(pd.read_csv(tmp_path / "without" / "envelope.csv"))
+    # A bad model file is reported here with its file:line, before anything is sent.
+    (tmp_path / "stiff-foam.yaml").write_text("foam:\n  stiffnes: 900\n")
+    with pytest.raises(perch.InputError) as e:
+        client.submit(sweep)
+    r = cli("submit", sweep, "--domain", api_cluster.domain, check=False)
+    assert r.returncode == 2 and r.stderr.strip() == f"perch submit: {e.value}"
+    assert "stiff-foam.yaml:2:3" in str(e.value)
+    assert len(client.status()) == 1

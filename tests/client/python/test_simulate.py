@@ -144,3 +144,58 @@ def test_params_prefix_and_overrides():
     assert foam["changed"].sum() == 1
     with pytest.raises(perch.InputError):
         perch.params("no_such_prefix")
+
+
+def test_model_as_a_dict_equals_the_file(tmp_path):
+    overlay = {"foam": {"normal_damping": 4.2}, "gripper": {"preset": "microspine"}}
+    path = tmp_path / "gear.yaml"
+    path.write_text("foam:\n  normal_damping: 4.2\ngripper:\n  preset: microspine\n")
+    from_dict = perch.simulate(vn=2.8, vt=0.3, model=overlay)
+    from_file = perch.simulate(vn=2.8, vt=0.3, model=path)
+    assert from_dict.json == from_file.json
+    assert from_dict.json == json.loads(cli("simulate", "--vn", 2.8, "--vt", 0.3, "--model",
+                                            path, "--json").stdout)
+    assert from_dict.json != perch.simulate(vn=2.8, vt=0.3).json  # the overlay mattered
+    p = perch.params("foam.normal_damping", model=overlay)
+    assert p.loc["foam.normal_damping", "value"] == 4.2 and p["changed"].all()
+
+
+def test_model_dict_errors_are_the_files_with_its_name():
+    # The same checks and messages as a file, the dict called `model` (its lines are those
+    # of json.dumps(model, indent=2)).
+    with pytest.raises(perch.InputError) as e:
+        perch.simulate(vn=1.4, model={"foam": {"normal_damping": 2.0, "no_such_key": 1}})
+    message = str(e.value)
+    assert message.startswith("model:4:") and "no_such_key" in message, message
+    with pytest.raises(perch.InputError) as e:
+        perch.simulate(vn=1.4, model={"body": {"mass": 1000}})
+    assert "body.mass" in str(e.value) and "model" in str(e.value)
+
+
+def test_model_dict_error_equals_the_cli_for_the_same_text(tmp_path):
+    overlay = {"foam": {"normal_damping": 2.0, "no_such_key": 1}}
+    path = tmp_path / "model"  # the dict's text as a file named like the dict
+    path.write_text(json.dumps(overlay, indent=2))
+    with pytest.raises(perch.InputError) as e:
+        perch.simulate(vn=1.4, model=overlay)
+    expected = cli_error("simulate", "--vn", "1.4", "--model", "model", cwd=tmp_path)
+    assert str(e.value) == expected
+
+
+def test_effects_library_equals_perch_effects_json():
+    expected = json.loads(cli("effects", "--json").stdout)["effects"]
+    df = perch.effects()
+    assert list(dict.fromkeys(df["effect"])) == [e["name"] for e in expected]
+    rows = df.set_index(["effect", "parameter"])
+    for e in expected:
+        for p in e["parameters"]:
+            row = rows.loc[(e["name"], p["name"])]
+            assert (row["unit"], row["min"], row["max"], row["typical"]) == \
+                (p["unit"], p["range"][0], p["range"][1], p["typical"]), (e["name"], p["name"])
+            assert row["description"] == p["doc"]
+            assert row["effect_description"] == e["doc"]
+            assert row["changes_outcomes"] == e["changes_outcomes"]
+    slip = perch.effects("pad_slip")
+    assert set(slip["effect"]) == {"pad_slip"} and "max_travel" in set(slip["parameter"])
+    with pytest.raises(perch.InputError, match="pad_slip"):
+        perch.effects("no_such_effect")
