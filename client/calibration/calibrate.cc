@@ -19,6 +19,7 @@
 #include "client/calibration/predictor.h"
 #include "client/calibration/selection.h"
 #include "client/calibration/separating_trials.h"
+#include "client/calibration/stop.h"
 #include "client/calibration/statistics.h"
 #include "client/calibration/trace_analysis.h"
 #include "client/cli/model_loading.h"

@@ -12,15 +12,15 @@
 namespace perch::cli {
 
 struct ModelSource {
-  std::string model_file;  // optional YAML overlay of perch.v1.Model
-  // Or the overlay as YAML text (the Python package's model= dict), called `model_name` in
-  // messages; checked exactly as a file. Used when model_file is empty.
-  std::string model_text = {};
-  std::string model_name = "model";
+  std::string model_file;         // optional YAML overlay of perch.v1.Model
   std::string gripper;            // optional preset name (overrides the file's gripper)
   std::vector<std::string> sets;  // "key.path=value" overrides, applied last
   // Effects switched on by name (model::EnableEffect), after the gripper, before `sets`.
   std::vector<std::string> effects = {};
+  // Instead of model_file, the overlay as YAML text (the Python package's model= dict),
+  // called `model_name` in messages and checked exactly as a file.
+  std::string model_text = {};
+  std::string model_name = "model";
 };
 
 /// Options that resolve `preset:` keys in perch.v1.Model YAML (gripper presets).

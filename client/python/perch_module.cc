@@ -693,13 +693,21 @@ PYBIND11_MODULE(_perch, m) {
       "effects_json", [] { return cli::EffectsJson().dump(); },
       "-> perch effects --json (the effect library) as a JSON string");
 
-  py::class_<Sweep>(m, "Sweep")
+  py::class_<Sweep>(m, "Sweep",
+                    "A sweep read and checked by perch.load_sweep (resolved: every "
+                    "configuration's model inlined)")
       .def_property_readonly("name", &Sweep::name)
       .def_property_readonly("cells", &Sweep::cells)
       .def_property_readonly("samples_per_cell",
                              [](const Sweep& s) { return s.spec.samples_per_cell(); })
       .def_property_readonly("seed", [](const Sweep& s) { return s.spec.seed(); })
-      .def("json", &Sweep::json);
+      .def("json", &Sweep::json)
+      .def("__repr__", [](const Sweep& s) {
+        return "<perch.Sweep '" + s.name() + "': " + std::to_string(s.cells()) + " cells x " +
+               std::to_string(s.spec.samples_per_cell()) + " samples" +
+               (s.spec.has_adaptive() ? " (adaptive: at most)" : "") + ", seed " +
+               std::to_string(s.spec.seed()) + ">";
+      });
   m.def("load_sweep", &LoadSweep, py::arg("text_or_path"), py::arg("is_text"), py::arg("source"),
         py::arg("base_dir"), py::arg("sets"));
   m.def("run", &RunSweep, py::arg("sweep"), py::arg("threads"), py::arg("cells_per_job"),

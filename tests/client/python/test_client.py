@@ -150,7 +150,7 @@ def test_rest_client_inlines_extends_model_file_and_set(api_cluster, tmp_path):
     wait_api(port)
     api_cluster.start_worker("w1", threads=2)
     api_cluster.wait_workers(1)
-    (tmp_path / "stiff-foam.yaml").write_text("foam:\n  stiffness: 900\n")
+    (tmp_path / "stiff-foam.yaml").write_text("foam:\n  stiffness: 200\n")
     sweep = tmp_path / "inlined.yaml"
     sweep.write_text(small_sweep_text("inlined", samples=10, vn_count=6, vt_count=2,
                                       extra="model_file: stiff-foam.yaml\n"))
@@ -158,21 +158,21 @@ def test_rest_client_inlines_extends_model_file_and_set(api_cluster, tmp_path):
     # The raw API refuses the text, naming the key and line.
     r = request(port, "POST", "/api/v1/sweeps?filename=inlined.yaml", sweep.read_text(),
                 {"Authorization": f"Bearer {token}", "Content-Type": "application/yaml"})
-    assert r.status == 400 and r.json()["error"].startswith("inlined.yaml:1:1: extends:"), r.body
+    assert r.status == 400 and r.json()["error"].startswith("inlined.yaml:1:10: extends:"), r.body
     client = perch.Client(f"http://127.0.0.1:{port}", token=token)
-    sweep_id = client.submit(sweep, set={"foam.normal_damping": 3.0})
+    sweep_id = client.submit(sweep, set={"body.mass": 0.13})
     env = client.wait(sweep_id, interval=0.2)
-    cli("run", sweep, "--set", "foam.normal_damping=3.0", "--out", tmp_path / "cli", "--quiet")
+    cli("run", sweep, "--set", "body.mass=0.13", "--out", tmp_path / "cli", "--quiet")
     expected = pd.read_csv(tmp_path / "cli" / "envelope.csv")
     pd.testing.assert_frame_equal(env.cells, expected, check_exact=True)
     # The model file changed the envelope (the test would prove nothing otherwise).
     without = tmp_path / "without.yaml"
     without.write_text(small_sweep_text("inlined", samples=10, vn_count=6, vt_count=2))
-    cli("run", without, "--set", "foam.normal_damping=3.0", "--out", tmp_path / "without",
+    cli("run", without, "--set", "body.mass=0.13", "--out", tmp_path / "without",
         "--quiet")
     assert not env.cells.equals(pd.read_csv(tmp_path / "without" / "envelope.csv"))
     # A bad model file is reported here with its file:line, before anything is sent.
-    (tmp_path / "stiff-foam.yaml").write_text("foam:\n  stiffnes: 900\n")
+    (tmp_path / "stiff-foam.yaml").write_text("foam:\n  stiffnes: 200\n")
     with pytest.raises(perch.InputError) as e:
         client.submit(sweep)
     r = cli("submit", sweep, "--domain", api_cluster.domain, check=False)
