@@ -278,7 +278,7 @@ nlohmann::ordered_json CellJson(const CellStats& c) {
   for (sim::Outcome o : sim::kAllOutcomes) {
     counts[std::string(sim::OutcomeName(o))] = c.counts[sim::OutcomeIndex(o)];
   }
-  return nlohmann::ordered_json(
+  nlohmann::ordered_json cell(
       {{"panel", c.panel},
        {"vn_index", c.vn_index},
        {"vt_index", c.vt_index},
@@ -297,6 +297,15 @@ nlohmann::ordered_json CellJson(const CellStats& c) {
        {"mean_peak_rebound_force_n", Num(c.mean_peak_rebound_force)},
        {"mean_limit_margin", Num(c.mean_limit_margin)},
        {"mean_latch_time_s", Num(c.mean_latch_time)}});
+  if (c.adaptive) {
+    cell["cell"] = c.key;
+    cell["depth"] = c.depth;
+    cell["interval"] = {Num(c.interval_lo), Num(c.interval_hi)};
+    cell["looks"] = c.looks;
+    cell["stop"] = c.stop;
+    cell["verdicts"] = c.verdicts;
+  }
+  return cell;
 }
 
 Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
@@ -321,24 +330,12 @@ Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
   j["sweep"] = nlohmann::ordered_json::parse(spec_json);
   j["panels"] = nlohmann::ordered_json::array();
   for (const Panel& p : env.panels) j["panels"].push_back(PanelJson(p));
-  auto cell_json = [&](const CellStats& c) {
-    nlohmann::ordered_json cell = CellJson(c);
-    if (c.adaptive) {
-      cell["cell"] = c.key;
-      cell["depth"] = c.depth;
-      cell["interval"] = {Num(c.interval_lo), Num(c.interval_hi)};
-      cell["looks"] = c.looks;
-      cell["stop"] = c.stop;
-      cell["verdicts"] = c.verdicts;
-    }
-    return cell;
-  };
   j["cells"] = nlohmann::ordered_json::array();
-  for (const CellStats& c : env.cells) j["cells"].push_back(cell_json(c));
+  for (const CellStats& c : env.cells) j["cells"].push_back(CellJson(c));
   if (env.adaptive) {
     nlohmann::ordered_json a = AdaptiveJson(env);
     a["refined"] = nlohmann::ordered_json::array();
-    for (const CellStats& c : env.refined) a["refined"].push_back(cell_json(c));
+    for (const CellStats& c : env.refined) a["refined"].push_back(CellJson(c));
     a["boundaries"] = BoundaryJson(env);
     j["adaptive"] = std::move(a);
   }

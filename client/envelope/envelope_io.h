@@ -52,7 +52,8 @@ Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
 
 /// One panel as envelope.json writes it in "panels".
 nlohmann::ordered_json PanelJson(const Panel& p);
-/// One cell as envelope.json writes it in "cells" (panel, vn_index, ..., means).
+/// One cell as envelope.json writes it in "cells" and adaptive.refined (panel, vn_index,
+/// ..., means; an adaptive sweep's points add cell, depth, interval, looks, stop, verdicts).
 nlohmann::ordered_json CellJson(const CellStats& c);
 
 /// Reads envelope.json (written by WriteEnvelopeJson); `spec` and `prov` are optional.

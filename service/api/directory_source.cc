@@ -23,13 +23,17 @@ StatusOr<SweepView> Load(const std::string& id, const std::string& dir) {
   s.set_submitter(dir);
   uint64_t by_outcome[sim::kNumOutcomes] = {};
   uint64_t done = 0;
-  for (const auto& c : v.envelope.cells) {
-    done += c.n;
-    for (int o = 0; o < sim::kNumOutcomes; ++o) by_outcome[o] += c.counts[o];
+  for (const auto* points : {&v.envelope.cells, &v.envelope.refined}) {
+    for (const auto& c : *points) {
+      done += c.n;
+      for (int o = 0; o < sim::kNumOutcomes; ++o) by_outcome[o] += c.counts[o];
+    }
   }
   s.set_trajectories_done(done);
-  s.set_trajectories_total(static_cast<uint64_t>(v.envelope.cells.size()) *
-                           v.envelope.planned_per_cell);
+  // An adaptive sweep has no fixed number of samples per point: what ran is its total.
+  s.set_trajectories_total(v.envelope.adaptive ? done
+                                               : static_cast<uint64_t>(v.envelope.cells.size()) *
+                                                     v.envelope.planned_per_cell);
   for (uint64_t n : by_outcome) s.add_by_outcome(n);
   struct stat st {};
   if (::stat((dir + "/envelope.json").c_str(), &st) == 0) {
