@@ -3,12 +3,10 @@ threads each running the same sweep on one C++ thread at the same time (the GIL 
 while simulating), and the CLI's `perch run --threads 1` for reference. Interleaved
 repeats, medians, trajectories per second.
 
-On a shared machine two busy threads may not get two cores, whatever Python does, so two
-controls run beside it: the process's CPU use during the pair (CPU seconds / wall
-seconds: 2.0 when both threads simulate all the time, at most 1.0 if the GIL serialised
-them), and the CLI's `perch run --threads 2` per thread against `--threads 1` (pure C++:
-what two threads get on this machine now). The pair's ratio is Python's to the extent it
-falls short of the CLI's.
+On a shared machine two busy threads may not get two cores, whatever Python does, so a
+control runs beside it: the CLI's `perch run --threads 2` per thread against `--threads 1`
+(pure C++, no Python: what two threads get on this machine now). The pair's ratio is
+Python's doing only to the extent it falls short of the CLI's.
 
     PYTHONPATH=build/python PERCH_BIN=$PWD/build/bin PERCH_SRC=$PWD \\
         /usr/bin/python3 bench/python_threads_bench.py [--repeat 3] [--samples 100]
@@ -37,7 +35,7 @@ def main():
             f"samples_per_cell: {a.samples}\n")
     sweep = perch.load_sweep(text)
     total = sweep.cells * sweep.samples_per_cell
-    alone, pair, cli, cli2, busy = [], [], [], [], []
+    alone, pair, cli, cli2 = [], [], [], []
     tmp = tempfile.mkdtemp(prefix="perch-pybench-")
     path = os.path.join(tmp, "bench.yaml")
     with open(path, "w") as f:
@@ -48,14 +46,11 @@ def main():
         results = []
         threads = [threading.Thread(target=lambda: results.append(
             perch.run(sweep, threads=1, progress=False))) for _ in range(2)]
-        c0, w0 = os.times(), time.time()
         for t in threads:
             t.start()
         for t in threads:
             t.join()
-        c1, w1 = os.times(), time.time()
         pair.append(statistics.mean(e.trajectories / e.seconds for e in results))
-        busy.append((c1.user + c1.system - c0.user - c0.system) / (w1 - w0))
         t0 = time.time()
         subprocess.run([os.path.join(BIN, "perch"), "run", path, "--out",
                         os.path.join(tmp, f"cli{r}"), "--threads", "1", "--quiet"], check=True,
@@ -72,7 +67,6 @@ def main():
     print(f"perch.run, 1 thread, alone:            {m(alone):>9,.0f} traj/s  {alone}")
     print(f"perch.run, 1 thread, two at once, each: {m(pair):>9,.0f} traj/s  "
           f"({m(pair) / m(alone):.2f} of alone)")
-    print(f"  process CPU during the pair: {m(busy):.2f} CPU-s per s  {[round(b, 2) for b in busy]}")
     print(f"perch run --threads 1 (CLI, incl. start and files): {m(cli):>9,.0f} traj/s "
           f"(perch.run alone / CLI: {m(alone) / m(cli):.2f})")
     print(f"perch run --threads 2 (CLI), per thread:            {m(cli2):>9,.0f} traj/s "

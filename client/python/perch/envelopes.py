@@ -42,14 +42,17 @@ class Progress:
 
     @property
     def fraction(self):
+        """done / total (1.0 for an empty sweep)."""
         return self.done / self.total if self.total else 1.0
 
     @property
     def rate(self):
+        """Trajectories per second so far."""
         return self.done / self.elapsed_s if self.elapsed_s > 0 else math.nan
 
     @property
     def eta_s(self):
+        """Seconds left at the rate so far (NaN before the first trajectory)."""
         r = self.rate
         return (self.total - self.done) / r if r and r > 0 else math.nan
 
@@ -206,15 +209,22 @@ class Envelope:
         self._data = data
         self._cells = None
 
-    name = property(lambda self: self._data.name)
-    complete = property(lambda self: self._data.complete)
-    seconds = property(lambda self: self._data.seconds)
-    trajectories = property(lambda self: self._data.trajectories)
-    started_at = property(lambda self: self._data.started_at)
-    finished_at = property(lambda self: self._data.finished_at)
+    name = property(lambda self: self._data.name, doc="The sweep's name.")
+    complete = property(lambda self: self._data.complete,
+                        doc="True when every cell has its planned samples.")
+    seconds = property(lambda self: self._data.seconds,
+                       doc="Wall seconds of the run in this process (NaN if read from files).")
+    trajectories = property(lambda self: self._data.trajectories,
+                            doc="Trajectories simulated by the run in this process (0 if read).")
+    started_at = property(lambda self: self._data.started_at,
+                          doc="Unix seconds when the run started (NaN if read from files).")
+    finished_at = property(lambda self: self._data.finished_at,
+                           doc="Unix seconds when the run ended (NaN if read from files).")
 
     @property
     def cells(self):
+        """envelope.csv as a pandas DataFrame: the same columns and values (units in the
+        column names: ``normal_velocity_m_s``, ``p_hat`` 1, ``mean_latch_time_s``)."""
         if self._cells is None:
             import pandas as pd
 
@@ -228,12 +238,17 @@ class Envelope:
 
     @property
     def panels(self):
+        """One row per panel (configuration x surface angle deg x pitch deg): grid, success
+        area (m/s)^2, perching v_n range (m/s) at v_t closest to 0, uncertain cells, cells
+        per dominant failure."""
         import pandas as pd
 
         return pd.DataFrame(self._data.panels())
 
     @property
     def provenance(self):
+        """dict: sweep name, perch version and commit, SUNDIALS build, solver, model hash,
+        seed, samples per cell, complete."""
         return self._data.provenance()
 
     def summary(self):
