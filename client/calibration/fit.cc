@@ -55,6 +55,12 @@ std::string Candidate::label() const {
   return out;
 }
 
+std::string Candidate::added() const {
+  std::string out;
+  for (size_t i = step_begin; i < effects.size(); ++i) out += (out.empty() ? "" : "+") + effects[i];
+  return out;
+}
+
 std::vector<std::string> Candidate::named_effects() const {
   std::vector<std::string> out;
   for (const auto& e : effects)
@@ -73,13 +79,10 @@ ModelPatch Candidate::Patch(const std::vector<double>& values) const {
   ModelPatch patch;
   for (const auto& e : effects) {
     const BaseShift* shift = FindBaseShift(e);
-    if (shift == nullptr) {
-      patch.enable.push_back(e);
-    } else if (!shift->via_effect.empty()) {
-      patch.enable.push_back(shift->via_effect);
-    }
+    if (shift == nullptr) patch.enable.push_back(e);
   }
   for (size_t i = 0; i < params.size(); ++i) {
+    if (params[i].limit_surface) patch.limit_surface_factor *= values[i];
     for (const auto& path : params[i].paths)
       (params[i].factor ? patch.factors : patch.values).emplace_back(path, values[i]);
   }
@@ -113,12 +116,18 @@ Candidate EffectCandidate(const std::string& effect, const perch::v1::Model& bas
 namespace {
 
 // A base shift's one parameter: a factor within exp(+-2 sd) of the lab's spread (start 1:
-// Table I), or, through an effect, that effect's field restricted to [exp(-2 sd), 1].
+// Table I) on its fields, or on the whole limit surface (the pads).
 FreeParameter ShiftParameter(const std::string& item, const BaseShift& s) {
   const double lo = std::exp(-2 * s.log_sd), hi = std::exp(2 * s.log_sd);
-  if (!s.via_effect.empty()) return Make(item, {s.via_path}, lo, 1.0, 1.0, "1");
-  FreeParameter p = Make(item, s.paths, lo, hi, 1.0, "x Table I");
+  FreeParameter p = Make(item, s.paths, lo, hi, 1.0, s.limit_surface ? "x Fig. 10" : "x Table I");
   p.factor = true;
+  p.limit_surface = s.limit_surface;
+  // Searched in log(factor): the bounds are symmetric there, so the screening grid's middle
+  // point is the factor 1, the model the shift extends (nested), as an effect's grid holds
+  // its weak end. On a linear grid 1 was no grid point: a shift whose neighbours scored
+  // below the reference was dropped without a local search, below the model it extends
+  // (pads: -13.6 AICc on a lab with 20% stronger pads, perturbed null lab 10).
+  p.log_scale = true;
   return p;
 }
 
@@ -128,6 +137,7 @@ Candidate StackCandidate(const Candidate& on, const std::string& effect) {
   Candidate c;
   c.effects = on.effects;
   c.effects.push_back(effect);
+  c.step_begin = on.effects.size();
   c.params.assign(on.params.begin(), on.params.begin() + on.num_effect_params);
   c.newest_param = on.num_effect_params;
   if (IsBaseShift(effect)) {
@@ -152,6 +162,14 @@ Candidate StackCandidate(const Candidate& on, const std::string& effect) {
   }
   c.num_effect_params = static_cast<int>(c.params.size());
   c.params.insert(c.params.end(), on.params.begin() + on.num_effect_params, on.params.end());
+  return c;
+}
+
+Candidate StackPair(const Candidate& on, const std::string& a, const std::string& b) {
+  if (!IsBaseShift(a) || !IsBaseShift(b) || a == b)
+    throw std::invalid_argument("StackPair: two different base shifts, not " + a + ", " + b);
+  Candidate c = StackCandidate(StackCandidate(on, a), b);
+  c.step_begin = on.effects.size();
   return c;
 }
 
@@ -203,6 +221,7 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
     return ll;
   };
   int max_evaluations = options.max_evaluations;
+  std::vector<FitResult> pass_bests;  // each screening pass's best point
   // 1. Screening along the newest effect's first parameter.
   const auto screened = static_cast<size_t>(c.newest_param);
   if (options.screen && c.num_effect_params > c.newest_param) {
@@ -216,12 +235,18 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
     if (nominal != start) starts.push_back(nominal);
     const FreeParameter& p = c.params[screened];
     for (const auto& from : starts) {
+      FitResult pass_best;
       for (int i = 0; i < kScreenPoints; ++i) {
         std::vector<double> v = from;
         v[screened] = p.FromUnit(static_cast<double>(i) / (kScreenPoints - 1));
-        eval(v);
+        const double ll = eval(v);
         if (!error.ok()) return error;
+        if (ll > pass_best.log_likelihood) {
+          pass_best.log_likelihood = ll;
+          pass_best.values = v;
+        }
       }
+      pass_bests.push_back(std::move(pass_best));
     }
     start = best.values;
     // The grid includes the effect's weak end (the previous model, nested): if no point
@@ -232,11 +257,8 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
     eval(start);
     if (!error.ok()) return error;
   }
-  // 2. Subplex in the unit cube from the best point so far, restarted from the best point
-  // with a fresh simplex while a restart still gains restart_tolerance or more.
-  double step = options.initial_step;
-  for (int round = 0; max_evaluations > 0 && round <= options.max_restarts; ++round) {
-    const double before = best.log_likelihood;
+  // 2. Subplex in the unit cube from a point; the best point ever evaluated is kept.
+  auto subplex = [&](const std::vector<double>& from, double step) {
     nlopt::opt opt(nlopt::LN_SBPLX, static_cast<unsigned>(n));
     opt.set_lower_bounds(std::vector<double>(n, 0.0));
     opt.set_upper_bounds(std::vector<double>(n, 1.0));
@@ -256,7 +278,7 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
         },
         &ctx);
     std::vector<double> u(n);
-    for (size_t i = 0; i < n; ++i) u[i] = c.params[i].ToUnit(best.values[i]);
+    for (size_t i = 0; i < n; ++i) u[i] = c.params[i].ToUnit(from[i]);
     double value = 0;
     try {
       opt.optimize(u, value);
@@ -264,6 +286,22 @@ StatusOr<FitResult> Fitter::Fit(const Candidate& c, std::vector<double> start,
       // Subplex stops with roundoff or forced-stop errors on flat objectives: the best
       // point evaluated so far is kept either way.
     }
+  };
+  // With search_each_pass, first one search from each other screening pass's best point.
+  if (options.search_each_pass && max_evaluations > 0) {
+    const std::vector<double> overall = best.values;
+    for (const FitResult& from : pass_bests) {
+      if (from.values.empty() || from.values == overall) continue;
+      subplex(from.values, options.initial_step);
+      if (!error.ok()) return error;
+    }
+  }
+  // Then from the best point, restarted from the best point with a fresh simplex while a
+  // restart still gains restart_tolerance or more.
+  double step = options.initial_step;
+  for (int round = 0; max_evaluations > 0 && round <= options.max_restarts; ++round) {
+    const double before = best.log_likelihood;
+    subplex(best.values, step);
     if (!error.ok()) return error;
     if (round > 0 && best.log_likelihood - before < options.restart_tolerance) break;
     step = std::max(0.02, step / 2);  // restarts search closer to the best point
