@@ -19,6 +19,7 @@
 #include "client/calibration/predictor.h"
 #include "client/calibration/selection.h"
 #include "client/calibration/separating_trials.h"
+#include "client/calibration/stop.h"
 #include "client/calibration/statistics.h"
 #include "client/calibration/trace_analysis.h"
 #include "client/cli/model_loading.h"
@@ -715,7 +716,9 @@ StatusOr<nlohmann::json> Calibrate(const CalibrateOptions& o,
       } else {
         runner::LocalRunOptions lo;
         lo.threads = o.threads;
+        lo.stop = &StopRequest();
         cells = runner::RunLocally(*program, lo).cells;
+        if (StopRequested()) return StopStatus();
       }
       *keep = std::move(program).value();
       *layout_of = keep->get();

@@ -17,6 +17,10 @@ struct ModelSource {
   std::vector<std::string> sets;  // "key.path=value" overrides, applied last
   // Effects switched on by name (model::EnableEffect), after the gripper, before `sets`.
   std::vector<std::string> effects = {};
+  // Instead of model_file, the overlay as YAML text (the Python package's model= dict),
+  // called `model_name` in messages and checked exactly as a file.
+  std::string model_text = {};
+  std::string model_name = "model";
 };
 
 /// Options that resolve `preset:` keys in perch.v1.Model YAML (gripper presets).
