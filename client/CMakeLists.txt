@@ -58,6 +58,7 @@ add_library(perch_cli_lib STATIC
   cli/run_state.cc
   cli/samples_csv.cc
   cli/serve_command.cc
+  cli/service_adaptive.cc
   cli/service_commands.cc
   cli/simulate_command.cc
   cli/trace_csv.cc

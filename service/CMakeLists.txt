@@ -15,20 +15,26 @@ target_include_directories(perch_transport PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BI
 target_link_libraries(perch_transport PUBLIC perch_proto perch_common perch_dds_types
                       CycloneDDS::ddsc Threads::Threads)
 
-add_library(perch_store STATIC store/store.cc)
+add_library(perch_store STATIC store/store.cc store/store_adaptive.cc)
 target_include_directories(perch_store PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_store PUBLIC perch_runner perch_proto SQLite::SQLite3)
 
+# Adaptive points on the wire (coordinator -> `perch envelope`).
+add_library(perch_adaptive_wire STATIC client/adaptive_wire.cc)
+target_include_directories(perch_adaptive_wire PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(perch_adaptive_wire PUBLIC perch_envelope perch_store perch_proto)
+
 add_library(perch_coordinator STATIC coordinator/coordinator.cc coordinator/coordinator_scheduling.cc
             coordinator/coordinator_results.cc coordinator/coordinator_requests.cc
+            coordinator/adaptive_rounds.cc coordinator/coordinator_adaptive.cc
             coordinator/metrics.cc)
 target_include_directories(perch_coordinator PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(perch_coordinator PUBLIC perch_store perch_transport perch_runner
-                      spdlog::spdlog)
+                      perch_envelope perch_adaptive_wire spdlog::spdlog)
 
 add_library(perch_service_client STATIC client/service_client.cc)
 target_include_directories(perch_service_client PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(perch_service_client PUBLIC perch_transport perch_store)
+target_link_libraries(perch_service_client PUBLIC perch_transport perch_store perch_adaptive_wire)
 
 add_executable(perch-coordinator coordinator/coordinator_main.cc)
 target_link_libraries(perch-coordinator PRIVATE perch_coordinator CLI11::CLI11 PkgConfig::HTTPLIB)

@@ -97,6 +97,14 @@ foreach(t distributed worker_death coordinator_death two_hosts bad_input store_f
     ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
     TIMEOUT 600 RUN_SERIAL TRUE)
 endforeach()
+# Adaptive sweeps on the service (issue 12): two cases of one file.
+foreach(case identical restarts)
+  add_test(NAME service_adaptive_${case}_test
+           COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/test_adaptive_service.py ${case})
+  set_tests_properties(service_adaptive_${case}_test PROPERTIES
+    ENVIRONMENT "PERCH_BIN=${CMAKE_BINARY_DIR}/bin;PERCH_SRC=${CMAKE_SOURCE_DIR}"
+    TIMEOUT 600 RUN_SERIAL TRUE)
+endforeach()
 # The dashboard in Debian's chromium (chromedriver, python3-selenium): screenshots in
 # test-output/web/ of the build directory.
 foreach(case live hover compare serve)

@@ -25,6 +25,40 @@ std::string Duration(double s) {
   return buf;
 }
 
+std::string DescribeRounds(const envelope::AdaptiveProgress& p) {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), "round %u: %u of %u points open, %s trajectories%s%s, %s",
+                p.round + (p.round_total > 0 ? 1 : 0), p.open_points, p.points,
+                Grouped(p.used).c_str(), p.budget > 0 ? " of a budget of " : "",
+                p.budget > 0 ? Grouped(p.budget).c_str() : "", Duration(p.elapsed_s).c_str());
+  std::string out = buf;
+  if (p.round_total > 0) {
+    std::snprintf(buf, sizeof(buf), " (this round %s/%s)", Grouped(p.round_done).c_str(),
+                  Grouped(p.round_total).c_str());
+    out += buf;
+  }
+  return out;
+}
+
+void RoundsReporter::Update(const envelope::AdaptiveProgress& p) {
+  if (tty_) {
+    std::fprintf(out_, "\r\033[K%s", DescribeRounds(p).c_str());
+    std::fflush(out_);
+    drew_ = true;
+  } else if (p.round != last_round_ || p.round_total == 0 ||
+             p.elapsed_s - last_line_ >= log_interval_s_) {
+    last_line_ = p.elapsed_s;
+    last_round_ = p.round;
+    std::fprintf(out_, "%s\n", DescribeRounds(p).c_str());
+    std::fflush(out_);
+  }
+}
+
+void RoundsReporter::Finish() {
+  if (drew_) std::fprintf(out_, "\n");
+  drew_ = false;
+}
+
 ProgressReporter::ProgressReporter(std::FILE* out, bool tty, double log_interval_s)
     : out_(out), tty_(tty), log_interval_s_(log_interval_s) {}
 

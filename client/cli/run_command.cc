@@ -65,22 +65,6 @@ std::string Absolute(const std::string& path) {
   return ::getcwd(cwd, sizeof(cwd)) ? std::string(cwd) + "/" + path : path;
 }
 
-// "round 4: 37 of 812 points open, 12,345 trajectories (budget 30,000), 2.1 s"
-std::string DescribeRounds(const envelope::AdaptiveProgress& p) {
-  char buf[256];
-  std::snprintf(buf, sizeof(buf), "round %u: %u of %u points open, %s trajectories%s%s, %s",
-                p.round + (p.round_total > 0 ? 1 : 0), p.open_points, p.points,
-                Grouped(p.used).c_str(), p.budget > 0 ? " of a budget of " : "",
-                p.budget > 0 ? Grouped(p.budget).c_str() : "", Duration(p.elapsed_s).c_str());
-  std::string out = buf;
-  if (p.round_total > 0) {
-    std::snprintf(buf, sizeof(buf), " (this round %s/%s)", Grouped(p.round_done).c_str(),
-                  Grouped(p.round_total).c_str());
-    out += buf;
-  }
-  return out;
-}
-
 // An adaptive sweep (client/envelope/ADAPTIVE.md): rounds until every point is decided, at
 // max_samples or out of budget; a stop keeps the rounds done (no --resume yet).
 int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunState& state) {
@@ -119,16 +103,9 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
   options.threads = threads;
   options.stop = &g_stop;
   const bool tty = isatty(STDERR_FILENO) != 0;
-  double last_line = -1e9;
+  RoundsReporter rounds(stderr, tty);
   if (!o.quiet) {
-    options.on_progress = [&](const envelope::AdaptiveProgress& p) {
-      if (tty) {
-        std::fprintf(stderr, "\r\033[K%s", DescribeRounds(p).c_str());
-      } else if (p.round_total == 0 || p.elapsed_s - last_line >= 5) {
-        last_line = p.elapsed_s;
-        std::fprintf(stderr, "%s\n", DescribeRounds(p).c_str());
-      }
-    };
+    options.on_progress = [&](const envelope::AdaptiveProgress& p) { rounds.Update(p); };
   }
   g_stop = false;
   std::signal(SIGINT, OnInterrupt);
@@ -136,7 +113,7 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
   const envelope::AdaptiveRunResult result = envelope::RunAdaptively(*program, &plan, options);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  if (!o.quiet && tty) std::fprintf(stderr, "\n");
+  if (!o.quiet) rounds.Finish();
   const envelope::Envelope env = envelope::BuildAdaptiveEnvelope(spec.name(), layout, plan);
   const envelope::Provenance prov = envelope::MakeProvenance(spec, env.complete);
   if (Status st = envelope::WriteEnvelopeOutputs(out_dir, env, prov, spec, measured); !st.ok()) {

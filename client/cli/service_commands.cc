@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "client/cli/progress.h"
+#include "client/cli/service_adaptive.h"
 #include "client/envelope/build_envelope.h"
 #include "client/envelope/outputs.h"
 #include "client/envelope/summary.h"
@@ -117,17 +118,6 @@ void AddSubmitCommand(CLI::App& app, int* exit_code) {
       *exit_code = Fail("submit", spec.status(), 2);
       return;
     }
-    if (spec->has_adaptive()) {
-      // Not silently run uniformly: the service does not drive adaptive rounds yet.
-      *exit_code =
-          Fail("submit",
-               Status::InvalidArgument(
-                   o->sweep + ": adaptive sweeps run embedded only for now (`perch run`); the "
-                              "service does not drive their rounds yet. Run it with `perch run`, "
-                              "or remove the `adaptive:` block to submit a uniform sweep"),
-               2);
-      return;
-    }
     auto client = Connect(o->flags, "submit");
     if (!client.ok()) {
       *exit_code = Fail("submit", client.status(), 1);
@@ -197,6 +187,8 @@ void AddStatusCommand(CLI::App& app, int* exit_code) {
           jobs.c_str(), LocalTime(s.submitted_unix_ms()).c_str(),
           s.finished_unix_ms() ? LocalTime(s.finished_unix_ms()).c_str() : "-",
           Duration(s.elapsed_s()).c_str(), s.submitter().c_str());
+      // An adaptive sweep's total grows round by round: say where its rounds are.
+      if (s.has_adaptive()) std::printf("  %s\n", DescribeRounds(AdaptiveProgressOf(s)).c_str());
     }
     *exit_code = 0;
   });
@@ -219,6 +211,7 @@ void AddWatchCommand(CLI::App& app, int* exit_code) {
       return;
     }
     ProgressReporter reporter(stderr, isatty(STDERR_FILENO) != 0);
+    RoundsReporter rounds(stderr, isatty(STDERR_FILENO) != 0);
     for (;;) {
       perch::v1::ClientRequest req;
       req.mutable_status()->set_sweep_id(o->id);
@@ -229,6 +222,18 @@ void AddWatchCommand(CLI::App& app, int* exit_code) {
       }
       const auto& s = reply->sweeps(0);
       const runner::Progress p = ToProgress(s);
+      if (s.has_adaptive()) {
+        // Rounds, points still open and the budget used, instead of a bar to a fixed total.
+        rounds.Update(AdaptiveProgressOf(s));
+        if (s.state() != "running") {
+          rounds.Finish();
+          std::printf("%s %s\n", s.sweep_id().c_str(), s.state().c_str());
+          *exit_code = s.state() == "complete" ? 0 : s.state() == "cancelled" ? 3 : 4;
+          return;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(500));
+        continue;
+      }
       if (s.state() != "running") {
         reporter.Finish(p);
         std::printf("%s %s\n", s.sweep_id().c_str(), s.state().c_str());
@@ -367,9 +372,16 @@ int FetchEnvelope(const ServiceFlags& flags, const std::string& sweep_id, const 
   if (Status st = FetchCells(client->get(), sweep_id, &spec, &cells); !st.ok()) {
     return ReplyFailure("envelope", st);
   }
-  auto layout = runner::SweepLayout::Build(spec);
-  if (!layout.ok()) return Fail("envelope", layout.status(), 1);
-  const envelope::Envelope env = envelope::BuildEnvelope(spec.name(), *layout, cells);
+  envelope::Envelope env;
+  if (spec.has_adaptive()) {
+    auto adaptive = FetchAdaptiveEnvelope(client->get(), sweep_id, &spec);
+    if (!adaptive.ok()) return ReplyFailure("envelope", adaptive.status());
+    env = std::move(*adaptive);
+  } else {
+    auto layout = runner::SweepLayout::Build(spec);
+    if (!layout.ok()) return Fail("envelope", layout.status(), 1);
+    env = envelope::BuildEnvelope(spec.name(), *layout, cells);
+  }
   if (!out.empty()) {
     if (Status st = envelope::CheckOutputDirectory(out, spec, force); !st.ok()) {
       return Fail("envelope", st, 2);

@@ -38,21 +38,33 @@ bool WithinOneGridInterval(const std::vector<double>& values, double x0, double 
 
 Envelope BuildAdaptiveEnvelope(const std::string& sweep_name, const runner::SweepLayout& layout,
                                const AdaptivePlan& plan) {
+  return BuildAdaptiveEnvelope(sweep_name, layout, plan.settings(), plan.points(), plan.rounds(),
+                               plan.used(), plan.done());
+}
+
+Envelope BuildAdaptiveEnvelope(const std::string& sweep_name, const runner::SweepLayout& layout,
+                               const AdaptiveSettings& settings,
+                               const std::vector<AdaptivePoint>& points, uint32_t rounds,
+                               uint64_t used, bool done) {
   std::vector<runner::CellAggregate> grid(layout.num_cells());
-  for (uint32_t c = 0; c < layout.num_cells(); ++c) grid[c] = plan.points()[c].aggregate;
+  for (uint32_t c = 0; c < layout.num_cells() && c < points.size(); ++c) {
+    grid[c] = points[c].aggregate;
+  }
   Envelope env = BuildEnvelope(sweep_name, layout, grid);
   env.adaptive = true;
-  env.planned_per_cell = plan.settings().max_samples;
-  env.complete = plan.done();
-  env.levels = plan.settings().levels;
-  env.confidence = plan.settings().confidence;
-  env.rounds = plan.rounds();
-  env.trajectories = plan.used();
-  env.budget = plan.settings().budget;
-  env.depth = plan.settings().depth;
-  for (uint32_t c = 0; c < layout.num_cells(); ++c) MarkAdaptive(plan.points()[c], &env.cells[c]);
-  for (size_t i = layout.num_cells(); i < plan.points().size(); ++i) {
-    const AdaptivePoint& p = plan.points()[i];
+  env.planned_per_cell = settings.max_samples;
+  env.complete = done;
+  env.levels = settings.levels;
+  env.confidence = settings.confidence;
+  env.rounds = rounds;
+  env.trajectories = used;
+  env.budget = settings.budget;
+  env.depth = settings.depth;
+  for (uint32_t c = 0; c < layout.num_cells() && c < points.size(); ++c) {
+    MarkAdaptive(points[c], &env.cells[c]);
+  }
+  for (size_t i = layout.num_cells(); i < points.size(); ++i) {
+    const AdaptivePoint& p = points[i];
     CellStats s;
     s.panel = static_cast<int>(p.info.panel);
     s.vn_index = static_cast<int>(p.info.vn_index);

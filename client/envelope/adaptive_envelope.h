@@ -21,6 +21,14 @@ namespace perch::envelope {
 Envelope BuildAdaptiveEnvelope(const std::string& sweep_name, const runner::SweepLayout& layout,
                                const AdaptivePlan& plan);
 
+/// The same from a plan's points and totals held elsewhere (the coordinator's, fetched by
+/// `perch envelope ID`): `points` in plan order, `used` its trajectories, `done` whether no
+/// point is open.
+Envelope BuildAdaptiveEnvelope(const std::string& sweep_name, const runner::SweepLayout& layout,
+                               const AdaptiveSettings& settings,
+                               const std::vector<AdaptivePoint>& points, uint32_t rounds,
+                               uint64_t used, bool done);
+
 /// One place where the estimated success probability crosses a level between two
 /// neighbouring points of a row (along v_n) or a column (along v_t), both within one interval
 /// of the grid: the linear

@@ -37,15 +37,9 @@ void LookAt(const AdaptiveSettings& settings, AdaptivePoint* point) {
   }
 }
 
-double AdaptivePlan::FineValue(const std::vector<double>& values, uint32_t i, uint32_t factor) {
-  const uint32_t g = i / factor, r = i % factor;
-  if (r == 0 || g + 1 >= values.size()) return values[std::min<size_t>(g, values.size() - 1)];
-  return values[g] + (values[g + 1] - values[g]) * (static_cast<double>(r) / factor);
-}
-
 AdaptivePlan::AdaptivePlan(const runner::SweepLayout& layout, AdaptiveSettings settings)
-    : layout_(&layout), settings_(std::move(settings)) {
-  fine_ = 1u << settings_.depth;
+    : layout_(&layout), settings_(std::move(settings)), lattice_(layout, settings_.depth) {
+  fine_ = lattice_.factor();
   const uint32_t nvn = static_cast<uint32_t>(layout.normal_velocities().size());
   const uint32_t nvt = static_cast<uint32_t>(layout.tangential_velocities().size());
   swept_vn_ = nvn > 1;
@@ -82,17 +76,9 @@ uint32_t AdaptivePlan::PointAt(uint32_t panel, uint32_t i, uint32_t j, uint32_t 
   const auto key = std::make_tuple(panel, i, j);
   if (auto it = index_.find(key); it != index_.end()) return it->second;
   AdaptivePoint p;
-  const runner::PanelInfo& info = layout_->panels()[panel];
-  p.info.configuration = info.configuration;
-  p.info.panel = panel;
-  p.info.surface_angle = info.surface_angle;
-  p.info.pitch = info.pitch;
-  p.info.vn_index = i / fine_;
-  p.info.vt_index = j / fine_;
-  p.info.normal_velocity = FineValue(layout_->normal_velocities(), i, fine_);
-  p.info.tangential_velocity = FineValue(layout_->tangential_velocities(), j, fine_);
+  p.key = lattice_.Key(panel, i, j);
+  p.info = lattice_.Point(*layout_, p.key);
   p.depth = depth;
-  p.key = RefinedKey(panel, i, j);
   p.fine_vn = i;
   p.fine_vt = j;
   p.verdicts.assign(settings_.levels.size(), Verdict::kOpen);
@@ -103,21 +89,7 @@ uint32_t AdaptivePlan::PointAt(uint32_t panel, uint32_t i, uint32_t j, uint32_t 
 }
 
 Status AdaptivePlan::Check(const runner::SweepLayout& layout, const AdaptiveSettings& settings) {
-  const uint64_t f = uint64_t{1} << settings.depth;
-  const uint64_t ni = (layout.normal_velocities().size() - 1) * f + 1;
-  const uint64_t nj = (layout.tangential_velocities().size() - 1) * f + 1;
-  if (layout.num_cells() + layout.panels().size() * ni * nj >= (uint64_t{1} << 32)) {
-    return Status::InvalidArgument(
-        "adaptive.depth: " + std::to_string(settings.depth) +
-        " halvings of this grid make more than 2^32 lattice points; give a smaller depth");
-  }
-  return Status::Ok();
-}
-
-uint32_t AdaptivePlan::RefinedKey(uint32_t panel, uint32_t i, uint32_t j) const {
-  const uint64_t ni = (layout_->normal_velocities().size() - 1) * uint64_t{fine_} + 1;
-  const uint64_t nj = (layout_->tangential_velocities().size() - 1) * uint64_t{fine_} + 1;
-  return static_cast<uint32_t>(layout_->num_cells() + (panel * nj + j) * ni + i);
+  return runner::RefinedLattice::Check(layout, settings.depth);
 }
 
 std::vector<uint32_t> AdaptivePlan::Corners(const Square& s) const {

@@ -3,13 +3,13 @@
 //
 // Points are the sweep's grid cells (point index = cell index = draw key, so their draws
 // are those of a uniform sweep) followed by refined points in the order they are created,
-// whose draw key is num_cells + their place on the finest lattice (RefinedKey). Every draw
-// of a point is keyed by (seed, key, sample). A round asks each open point, in point order, for the
-// samples up to its next look (NextLook), within the budget; once every answer of the round is in,
-// EndRound() looks at each point (the running intersection of its confidence sequences), stops the
-// points decided against every level or at max_samples, and splits the lattice squares
-// whose settled corners disagree (or straddle a level) by halving the spacing on every
-// swept axis (v_n, v_t) down to `depth`. Every decision depends only on the results of
+// whose draw key is num_cells + their place on the finest lattice (runner::RefinedLattice::Key).
+// Every draw of a point is keyed by (seed, key, sample). A round asks each open point, in point
+// order, for the samples up to its next look (NextLook), within the budget; once every answer of
+// the round is in, EndRound() looks at each point (the running intersection of its confidence
+// sequences), stops the points decided against every level or at max_samples, and splits the
+// lattice squares whose settled corners disagree (or straddle a level) by halving the spacing on
+// every swept axis (v_n, v_t) down to `depth`. Every decision depends only on the results of
 // earlier rounds in point order, so the sequence of rounds is the same whoever simulates
 // them, in whatever order, on however many threads or machines.
 //
@@ -24,6 +24,7 @@
 #include "client/envelope/adaptive_sequence.h"
 #include "common/util/status.h"
 #include "worker/runner/aggregate.h"
+#include "worker/runner/refined_lattice.h"
 #include "worker/runner/sweep.h"
 
 namespace perch::envelope {
@@ -36,7 +37,7 @@ struct AdaptivePoint {
   runner::CellInfo info;  // configuration, panel, commanded coordinates
   /// The draw key: the cell index for grid points; for refined points num_cells + its
   /// place on the panel's finest lattice (panel, v_t, v_n), a function of its coordinates
-  /// alone (AdaptivePlan::RefinedKey).
+  /// alone (runner::RefinedLattice::Key).
   uint32_t key = 0;
   uint32_t depth = 0;                 // 0 for grid points, d for points of refinement level d
   int grid_cell = -1;                 // the cell index for grid points, -1 for refined ones
@@ -86,10 +87,8 @@ class AdaptivePlan {
   const std::vector<AdaptivePoint>& points() const { return points_; }
   /// The lattice factor 2^depth: fine coordinates per grid spacing.
   uint32_t fine_factor() const { return fine_; }
-  /// The key of the refined point at lattice coordinates (i, j) of `panel`.
-  uint32_t RefinedKey(uint32_t panel, uint32_t i, uint32_t j) const;
-  /// A coordinate of the fine lattice: values[i / F] + (i % F) / F x spacing.
-  static double FineValue(const std::vector<double>& values, uint32_t fine_index, uint32_t factor);
+  /// The lattice of refined points' keys (worker/runner/refined_lattice.h).
+  const runner::RefinedLattice& lattice() const { return lattice_; }
 
  private:
   struct Square {
@@ -100,6 +99,7 @@ class AdaptivePlan {
 
   const runner::SweepLayout* layout_;
   AdaptiveSettings settings_;
+  runner::RefinedLattice lattice_;
   uint32_t fine_ = 1;
   bool swept_vn_ = false, swept_vt_ = false;
   std::vector<AdaptivePoint> points_;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "worker/runner/refined_lattice.h"
+
 namespace perch::envelope {
 namespace {
 
@@ -84,7 +86,7 @@ AdaptiveSettings SettingsOf(const perch::v1::SweepSpec& spec) {
     s.max_samples = std::max(s.max_samples, s.min_samples);
   }
   if (a.has_budget()) s.budget = a.budget();
-  if (a.has_depth()) s.depth = static_cast<uint32_t>(a.depth());
+  s.depth = runner::AdaptiveDepth(spec);
   return s;
 }
 

@@ -64,6 +64,9 @@ Status Coordinator::Start() {
     for (const auto& c : *cells) {
       for (int o = 0; o < sim::kNumOutcomes; ++o) s.by_outcome[o] += c.counts[o];
     }
+    if (s.row.spec.has_adaptive() && s.row.state != "failed") {
+      PERCH_RETURN_IF_ERROR(LoadAdaptive(index));
+    }
     if (s.running()) {
       spdlog::info("resuming sweep {}: {} of {} jobs stored, {} to run", s.row.sweep_id,
                    s.jobs_done, s.jobs.size(), s.pending.size());
@@ -144,6 +147,7 @@ void Coordinator::Step(int timeout_ms) {
   for (const Message& m : inbox_) Handle(m);
   CheckTimeouts(now);
   FlushResults(now);
+  AdvanceAdaptiveSweeps();
   if (store_ok_) Schedule(now);
   if (store_ok_ && store_->in_transaction()) {
     if (Status st = store_->Commit(); !st.ok()) SetStoreError(st);
@@ -210,24 +214,32 @@ Status Coordinator::AddSamples(const std::string& sweep_id, const std::vector<ui
   auto it = sweep_index_.find(sweep_id);
   if (it == sweep_index_.end()) return Status::NotFound("no sweep '" + sweep_id + "'");
   SweepState& s = *sweeps_[it->second];
+  // Points a job may name: the cells, and an adaptive sweep's refined lattice.
+  const uint64_t points = s.rounds ? s.rounds->plan().lattice().num_keys() : s.layout.num_cells();
+  for (uint32_t c : cells) {
+    if (c >= points) return Status::InvalidArgument("no cell " + std::to_string(c));
+  }
+  return ExtendSweep(s, runner::PlanExtraSamples(cells, first_sample, extra, options_.job_size),
+                     nullptr);
+}
+
+Status Coordinator::ExtendSweep(SweepState& s, const std::vector<runner::Job>& jobs,
+                                const std::function<Status()>& also) {
+  const std::string& sweep_id = s.row.sweep_id;
   if (s.row.state == "cancelled" || s.row.state == "failed") {
     return Status::FailedPrecondition("sweep " + sweep_id + " is " + s.row.state);
   }
-  for (uint32_t c : cells) {
-    if (c >= s.layout.num_cells()) return Status::InvalidArgument("no cell " + std::to_string(c));
-  }
-  const std::vector<runner::Job> jobs =
-      runner::PlanExtraSamples(cells, first_sample, extra, options_.job_size);
   for (const auto& j : jobs) {
     if (s.job_index.count(j.id)) {
-      return Status::InvalidArgument("samples from " + std::to_string(first_sample) + " of cell " +
-                                     std::to_string(j.cell_begin) + " already exist");
+      return Status::InvalidArgument("samples from " + std::to_string(j.sample_begin) +
+                                     " of cell " + std::to_string(j.cell_begin) + " already exist");
     }
   }
   if (!store_ok_) return Status::Unavailable(store_error_);
   const bool in_tx = store_->in_transaction();
   Status st = store_->Begin();
   if (st.ok()) st = store_->ExtendSweep(sweep_id, jobs);
+  if (st.ok() && also) st = also();
   if (st.ok() && s.row.state == "complete") st = store_->SetSweepState(sweep_id, "running", 0);
   if (st.ok() && !in_tx) st = store_->Commit();
   if (!st.ok()) {

@@ -12,13 +12,15 @@
 //
 // One class, its implementation split by seam: coordinator.cc (start, the loop, store
 // errors, metrics), coordinator_scheduling.cc (workers, assignments, deadlines, re-issues),
-// coordinator_results.cc (result intake and storing), coordinator_requests.cc (clients).
+// coordinator_results.cc (result intake and storing), coordinator_requests.cc (clients),
+// coordinator_adaptive.cc (the rounds of adaptive sweeps, adaptive_rounds.h).
 //
 // Thread-safety: not thread-safe; metrics() may be read by another thread via snapshot().
 #pragma once
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -28,6 +30,7 @@
 #include <vector>
 
 #include "perch/v1/service.pb.h"
+#include "service/coordinator/adaptive_rounds.h"
 #include "service/store/store.h"
 #include "service/transport/bus.h"
 #include "worker/runner/planner.h"
@@ -129,6 +132,9 @@ class Coordinator {
     uint64_t trajectories_done = 0;
     uint64_t by_outcome[sim::kNumOutcomes] = {};
     int64_t started_ms = 0;
+    // Adaptive sweeps: their rounds (null for uniform sweeps, and while the store is down
+    // after a round could not be stored: rebuilt from the store when it is back).
+    std::unique_ptr<AdaptiveRounds> rounds;
     bool running() const { return row.state == "running"; }
   };
   struct WorkerState {
@@ -168,6 +174,16 @@ class Coordinator {
   void Reply(perch::v1::ClientReply& reply);
   StatusOr<std::string> Submit(const perch::v1::SubmitRequest& req);
   size_t AddSweep(SweepRow row, const std::vector<JobRow>& jobs);
+  /// Adds jobs to a sweep (stored, then queued); `also` writes more in the same transaction.
+  Status ExtendSweep(SweepState& s, const std::vector<runner::Job>& jobs,
+                     const std::function<Status()>& also);
+  // Adaptive sweeps (coordinator_adaptive.cc).
+  Status LoadAdaptive(size_t sweep);
+  void AdvanceAdaptive(size_t sweep);
+  void AdvanceAdaptiveSweeps();
+  void AdaptiveStatusOf(const SweepState& s, perch::v1::AdaptiveStatus* out) const;
+  void AdaptiveEnvelopePage(const SweepState& s, const perch::v1::EnvelopeRequest& req,
+                            perch::v1::ClientReply* reply) const;
   void UpdateMetrics(int64_t now);
 
   Bus* bus_;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 
+#include "client/envelope/adaptive_sequence.h"
 #include "service/coordinator/coordinator.h"
 #include "worker/runner/job_runner.h"
 
@@ -49,6 +50,7 @@ perch::v1::SweepStatus Coordinator::StatusOf(const SweepState& s) const {
   st.set_trajectories_per_second(elapsed > 0 ? s.trajectories_done / elapsed : 0);
   st.set_submitter(s.row.submitter);
   st.set_error(s.row.error);
+  if (s.rounds) AdaptiveStatusOf(s, st.mutable_adaptive());
   return st;
 }
 
@@ -66,10 +68,9 @@ StatusOr<std::string> Coordinator::Submit(const perch::v1::SubmitRequest& req) {
   if (auto issue = runner::CheckSweep(req.spec(), /*resolved=*/true)) {
     return Status::InvalidArgument(issue->path + ": " + issue->message);
   }
-  if (req.spec().has_adaptive()) {
-    // Refused rather than run uniformly: adaptive rounds are not driven by the service yet.
-    return Status::InvalidArgument(
-        "adaptive: adaptive sweeps are not run by the service yet; use `perch run`");
+  const bool adaptive = req.spec().has_adaptive();
+  if (auto issue = envelope::CheckAdaptive(req.spec())) {
+    return Status::InvalidArgument(issue->path + ": " + issue->message);
   }
   StatusOr<std::shared_ptr<const runner::SweepProgram>> program =
       runner::SweepProgram::Make(req.spec());
@@ -78,8 +79,10 @@ StatusOr<std::string> Coordinator::Submit(const perch::v1::SubmitRequest& req) {
   runner::JobSize size = options_.job_size;
   if (req.cells_per_job() > 0) size.cells = req.cells_per_job();
   if (req.samples_per_job() > 0) size.samples = req.samples_per_job();
+  // An adaptive sweep's jobs come round by round (coordinator_adaptive.cc), from none.
   const std::vector<runner::Job> jobs =
-      runner::PlanJobs(layout.num_cells(), layout.samples_per_cell(), size);
+      adaptive ? std::vector<runner::Job>{}
+               : runner::PlanJobs(layout.num_cells(), layout.samples_per_cell(), size);
   SweepRow row;
   row.sweep_id = MakeSweepId(req.spec().name());
   row.name = req.spec().name();
@@ -87,9 +90,10 @@ StatusOr<std::string> Coordinator::Submit(const perch::v1::SubmitRequest& req) {
   row.spec = req.spec();
   row.state = "running";
   row.cells = layout.num_cells();
-  row.samples_per_cell = layout.samples_per_cell();
+  row.samples_per_cell =
+      adaptive ? envelope::SettingsOf(req.spec()).max_samples : layout.samples_per_cell();
   row.jobs_total = static_cast<uint32_t>(jobs.size());
-  row.trajectories_total = layout.total_trajectories();
+  row.trajectories_total = adaptive ? 0 : layout.total_trajectories();
   row.submitted_ms = clock_->WallMs();
   // The sweep is stored (and committed) before it is acknowledged.
   Status st = store_->InsertSweep(row, jobs);
@@ -105,8 +109,16 @@ StatusOr<std::string> Coordinator::Submit(const perch::v1::SubmitRequest& req) {
   const std::string id = row.sweep_id;
   const size_t index = AddSweep(std::move(row), job_rows);
   PublishSweep(*sweeps_[index], false);
-  spdlog::info("sweep {} submitted by {}: {} cells x {} samples in {} jobs", id, req.submitter(),
-               layout.num_cells(), layout.samples_per_cell(), jobs.size());
+  if (adaptive) {
+    spdlog::info("sweep {} submitted by {}: adaptive, {} grid cells", id, req.submitter(),
+                 layout.num_cells());
+    SweepState& s = *sweeps_[index];
+    s.rounds = std::make_unique<AdaptiveRounds>(s.row.spec, s.layout, std::vector<RoundRow>{});
+    AdvanceAdaptive(index);  // round 1, stored with its jobs
+  } else {
+    spdlog::info("sweep {} submitted by {}: {} cells x {} samples in {} jobs", id, req.submitter(),
+                 layout.num_cells(), layout.samples_per_cell(), jobs.size());
+  }
   std::lock_guard<std::mutex> lock(metrics_mu_);
   ++metrics_.sweeps_submitted;
   return id;
@@ -193,6 +205,18 @@ perch::v1::ClientReply Coordinator::Execute(const perch::v1::ClientRequest& req)
       if (!s) {
         reply.set_ok(false);
         reply.set_error("no sweep '" + req.envelope().sweep_id() + "' (perch status lists them)");
+        break;
+      }
+      if (s->row.spec.has_adaptive()) {
+        if (!s->rounds) {
+          reply.set_ok(false);
+          reply.set_error("sweep " + s->row.sweep_id +
+                          ": its adaptive rounds are not loaded (the database failed; see the "
+                          "coordinator's log); ask again when it is back");
+          break;
+        }
+        AdaptiveEnvelopePage(*s, req.envelope(), &reply);
+        *reply.add_sweeps() = StatusOf(*s);
         break;
       }
       const uint32_t total = s->layout.num_cells();

@@ -173,7 +173,8 @@ void Coordinator::ApplyStored(const Pending& p, bool stored) {
     ++metrics_.jobs_completed;
     metrics_.trajectories_completed += j.job.trajectories();
   }
-  if (s.jobs_done == s.jobs.size() && s.running()) {
+  // (An adaptive sweep's rounds decide when it is complete: coordinator_adaptive.cc.)
+  if (s.jobs_done == s.jobs.size() && s.running() && !s.row.spec.has_adaptive()) {
     s.row.state = "complete";
     s.row.finished_ms = clock_->WallMs();
     if (Status st = store_->SetSweepState(s.row.sweep_id, "complete", s.row.finished_ms);

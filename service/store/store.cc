@@ -122,6 +122,21 @@ CREATE VIEW cells_view AS SELECT c.sweep_id, c.cell, k.configuration, k.surface_
   FROM cells c LEFT JOIN cell_coords k ON k.sweep_id = c.sweep_id AND k.cell = c.cell;
 )sql";
 
+// Version 2 -> 3: the rounds of adaptive sweeps as decided (store_adaptive.cc).
+const char* const kSchemaV3 = R"sql(
+CREATE TABLE adaptive_rounds (
+  sweep_id TEXT NOT NULL,
+  round INTEGER NOT NULL,
+  points INTEGER NOT NULL,
+  open_points INTEGER NOT NULL,
+  trajectories INTEGER NOT NULL,
+  used_before INTEGER NOT NULL,
+  jobs INTEGER NOT NULL,
+  decided_ms INTEGER NOT NULL,
+  requests BLOB NOT NULL,
+  PRIMARY KEY (sweep_id, round));
+)sql";
+
 class Stmt {
  public:
   explicit Stmt(sqlite3_stmt* s) : s_(s) {}
@@ -299,7 +314,8 @@ Status Store::Migrate() {
   }
   if (version == kSchemaVersion) return Status::Ok();
   // Create or upgrade in one transaction, one version at a time: 0 -> 1 creates the tables,
-  // 1 -> 2 rebuilds attempts and results with hex worker ids and adds the cells' coordinates.
+  // 1 -> 2 rebuilds attempts and results with hex worker ids and adds the cells' coordinates,
+  // 2 -> 3 adds adaptive_rounds.
   PERCH_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
   Status st;
   if (version < 1) {
@@ -307,6 +323,7 @@ Status Store::Migrate() {
     if (st.ok()) st = Exec("INSERT OR IGNORE INTO meta (key, value) VALUES ('epoch', '0')");
   }
   if (st.ok() && version < 2) st = Exec(kSchemaV2);
+  if (st.ok() && version < 3) st = Exec(kSchemaV3);
   if (st.ok() && version < 2) {
     // Coordinates of the cells of every stored sweep, from its resolved spec.
     StatusOr<std::vector<SweepRow>> sweeps = LoadSweeps();

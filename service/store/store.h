@@ -22,7 +22,7 @@
 
 namespace perch::service {
 
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 struct SweepRow {
   std::string sweep_id;
@@ -43,6 +43,34 @@ struct JobRow {
   runner::Job job;
   bool done = false;
   uint32_t attempts = 0;
+};
+
+/// One request of an adaptive round: samples [sample_begin, sample_end) of the plan's
+/// point `point`, whose draw key is `key` (client/envelope/adaptive_plan.h).
+struct RoundRequest {
+  uint32_t point = 0, key = 0, sample_begin = 0, sample_end = 0;
+  bool operator==(const RoundRequest& o) const {
+    return point == o.point && key == o.key && sample_begin == o.sample_begin &&
+           sample_end == o.sample_end;
+  }
+};
+
+/// A round of an adaptive sweep as the coordinator decided it (table adaptive_rounds).
+struct RoundRow {
+  uint32_t round = 0;  // 1 for the first
+  std::vector<RoundRequest> requests;
+  uint32_t points = 0;       // points of the plan when the round was decided
+  uint32_t open_points = 0;  // ... still taking samples (the round's requests)
+  uint64_t used_before = 0;  // trajectories of the earlier rounds
+  uint32_t jobs = 0;         // jobs the round was cut into
+  int64_t decided_ms = 0;    // Unix ms
+};
+
+/// A stored result with its job's sample range, for replaying adaptive rounds.
+struct StoredCells {
+  int64_t row = 0;  // the results row id (grows as results are stored)
+  uint32_t sample_begin = 0, sample_end = 0;
+  std::vector<perch::v1::CellResult> cells;
 };
 
 class Store {
@@ -111,6 +139,13 @@ class Store {
 
   /// The row id of the sweep's newest stored result (0 if none): ResultsSince's position.
   StatusOr<int64_t> LastResultRow(const std::string& sweep_id);
+
+  /// Adaptive sweeps (service/store/store_adaptive.cc): a round's decisions, stored in the
+  /// transaction that adds its jobs; the rounds in order; the results stored after `after`
+  /// (a results row id; 0 for all) with their jobs' sample ranges, in row order.
+  Status InsertRound(const std::string& sweep_id, const RoundRow& round);
+  StatusOr<std::vector<RoundRow>> LoadRounds(const std::string& sweep_id);
+  StatusOr<std::vector<StoredCells>> LoadResultsAfter(const std::string& sweep_id, int64_t after);
 
   /// A consistent copy of the database while it is in use (SQLite online backup).
   Status Backup(const std::string& path);

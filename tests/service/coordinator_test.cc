@@ -37,7 +37,7 @@ TEST(CoordinatorTest, SubmitExtendAndResume) {
   std::remove(db.c_str());
   auto spec = cli::LoadSweep(std::string(PERCH_SOURCE_DIR) + "/client/examples/vertical-wall.yaml");
   ASSERT_TRUE(spec.ok()) << spec.status().message();
-  std::string sweep_id;
+  std::string sweep_id, adaptive_id;
   {
     auto store = Store::Open(db);
     ASSERT_TRUE(store.ok()) << store.status().message();
@@ -57,23 +57,41 @@ TEST(CoordinatorTest, SubmitExtendAndResume) {
     perch::v1::ClientRequest req;
     *req.mutable_submit()->mutable_spec() = *spec;
     auto reply = (*client)->Call(req);
-    // An adaptive sweep is refused, not run uniformly: the service does not drive its rounds.
+    // An adaptive sweep is run in rounds: round 1 (10 samples of each of the 756 points, in
+    // jobs of 80 points x 10 samples) is stored and queued at once; bad settings are refused.
     perch::v1::ClientRequest adaptive = req;
     adaptive.mutable_submit()->mutable_spec()->mutable_adaptive();
-    auto refused = (*client)->Call(adaptive);
+    auto accepted = (*client)->Call(adaptive);
+    perch::v1::ClientRequest bad = adaptive;
+    bad.mutable_submit()->mutable_spec()->mutable_adaptive()->add_levels(1.5);
+    auto refused = (*client)->Call(bad);
+    perch::v1::ClientRequest status;
+    status.mutable_status()->set_sweep_id(accepted.ok() ? accepted->sweep_id() : "");
+    auto st = (*client)->Call(status);
     stop = true;
     loop.join();
+    ASSERT_TRUE(accepted.ok()) << accepted.status().message();
+    adaptive_id = accepted->sweep_id();
     ASSERT_FALSE(refused.ok());
-    EXPECT_NE(refused.status().message().find("adaptive"), std::string::npos)
+    EXPECT_NE(refused.status().message().find("adaptive.levels"), std::string::npos)
         << refused.status().message();
+    ASSERT_TRUE(st.ok()) << st.status().message();
+    ASSERT_EQ(st->sweeps_size(), 1);
+    const perch::v1::AdaptiveStatus& a = st->sweeps(0).adaptive();
+    EXPECT_EQ(a.rounds(), 0u);
+    EXPECT_TRUE(a.round_running());
+    EXPECT_EQ(a.points(), 756u);
+    EXPECT_EQ(a.open_points(), 756u);
+    EXPECT_EQ(a.round_total(), 7560u);
+    EXPECT_EQ(st->sweeps(0).trajectories_total(), 7560u);
     ASSERT_TRUE(reply.ok()) << reply.status().message();
     sweep_id = reply->sweep_id();
-    EXPECT_EQ(c.snapshot().queue_depth, 189u);  // 756 cells / 4 per job, nobody to run them
+    EXPECT_EQ(c.snapshot().queue_depth, 189u + 10u);  // nobody to run them
 
     // More samples for two boundary cells: new jobs, stored, queued.
     ASSERT_TRUE(c.AddSamples(sweep_id, {10, 11}, 20, 40).ok());
     c.Step(0);
-    EXPECT_EQ(c.snapshot().queue_depth, 191u);
+    EXPECT_EQ(c.snapshot().queue_depth, 201u);
     EXPECT_FALSE(c.AddSamples(sweep_id, {10}, 20, 40).ok());  // those samples exist
     EXPECT_FALSE(c.AddSamples(sweep_id, {99999}, 20, 40).ok());
     EXPECT_FALSE(c.AddSamples("nope", {1}, 20, 40).ok());
@@ -86,14 +104,26 @@ TEST(CoordinatorTest, SubmitExtendAndResume) {
   EXPECT_EQ(jobs->size(), 191u);
   auto sweeps = (*store)->LoadSweeps();
   ASSERT_TRUE(sweeps.ok());
-  ASSERT_EQ(sweeps->size(), 1u);
-  EXPECT_EQ((*sweeps)[0].trajectories_total, 756u * 20 + 2 * 40);
+  ASSERT_EQ(sweeps->size(), 2u);
+  for (const SweepRow& row : *sweeps) {
+    EXPECT_EQ(row.trajectories_total, row.sweep_id == sweep_id ? 756u * 20 + 2 * 40 : 7560u);
+  }
+  auto rounds = (*store)->LoadRounds(adaptive_id);
+  ASSERT_TRUE(rounds.ok()) << rounds.status().message();
+  ASSERT_EQ(rounds->size(), 1u);
+  EXPECT_EQ((*rounds)[0].requests.size(), 756u);
+  EXPECT_EQ((*rounds)[0].jobs, 10u);
+  EXPECT_EQ((*rounds)[0].requests[755], (RoundRequest{755, 755, 0, 10}));
   auto bus = CoordinatorBus();
   Coordinator again(bus.get(), store->get(), SystemClock(), CoordinatorOptions{});
   ASSERT_TRUE(again.Start().ok());
   EXPECT_EQ(again.epoch(), 2u);
   again.Step(0);
-  EXPECT_EQ(again.snapshot().queue_depth, 191u);
+  // Both sweeps' stored jobs queued again; the adaptive one's round 1 replayed, not re-decided.
+  EXPECT_EQ(again.snapshot().queue_depth, 201u);
+  auto after = (*store)->LoadRounds(adaptive_id);
+  ASSERT_TRUE(after.ok());
+  EXPECT_EQ(after->size(), 1u);
 }
 
 TEST(StoreTest, RefusesNewerSchemaAndStoresResultsOnce) {

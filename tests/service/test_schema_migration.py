@@ -1,11 +1,19 @@
-"""Schema migration 1 -> 2 on a database written by the schema-1 coordinator
+"""Schema migrations, each on a database written by the coordinator of the older schema.
+
+1 -> 2 (now 1 -> 3) on a database written by the schema-1 coordinator
 (tests/service/data/schema_v1.sqlite: a complete 8-cell sweep, written by perch-coordinator
 at commit bb91c03 and copied with --backup; schema_v1_envelope.csv is `perch envelope` of it
 then). A coordinator started on a copy migrates it: worker ids become the 16 hex digits of
 the logs (TEXT, the same 64-bit value), the attempts that delivered the stored results read
 `completed`, cells_view gives every cell's configuration and coordinates beside its counts
 and means, and `perch envelope` gives the same data as before. A sweep run on the migrated
-database is stored in the same forms."""
+database is stored in the same forms.
+
+2 -> 3 on tests/service/data/schema_v2.sqlite (a complete 8-cell sweep written by
+perch-coordinator at main 986efe8, the last schema-2 code, copied with --backup;
+schema_v2_envelope.csv is `perch envelope` of it then): the coordinator adds adaptive_rounds,
+keeps every row, `perch envelope` writes the same envelope.csv byte for byte, and an adaptive
+sweep then runs on the migrated database with its rounds stored."""
 
 import os
 import shutil
@@ -51,8 +59,8 @@ def test(c):
     check(c.db_query("SELECT value FROM meta WHERE key = 'schema_version'")[0][0] == "1",
           "the fixture is not schema 1")
     c.start_coordinator(db=db)
-    check(c.db_query("SELECT value FROM meta WHERE key = 'schema_version'")[0][0] == "2",
-          "not migrated to schema 2")
+    check(c.db_query("SELECT value FROM meta WHERE key = 'schema_version'")[0][0] == "3",
+          "not migrated to schema 3")
     for table in ("attempts", "results"):
         rows = c.db_query(f"SELECT typeof(worker_id), worker_id FROM {table}")
         check(rows and all(t == "text" and len(w) == 16 for t, w in rows), f"{table}: {rows[:3]}")
@@ -99,6 +107,42 @@ def test(c):
     check(wid and c.db_query("SELECT DISTINCT worker_id FROM attempts WHERE sweep_id = ?", sid2)[0][0] in wid[0],
           f"the log's worker id is not the stored one: {wid}")
     print("ok   a new sweep stores hex worker ids (as in the log), completed attempts, coordinates")
+    w.stop()
+    c.coordinator.stop()
+    migrate_v2(c, data)
+
+
+def migrate_v2(c, data):
+    db = os.path.join(c.tmp, "v2.sqlite")
+    shutil.copy(os.path.join(data, "schema_v2.sqlite"), db)
+    c.db = db
+    check(c.db_query("SELECT value FROM meta WHERE key = 'schema_version'")[0][0] == "2",
+          "the fixture is not schema 2")
+    tables = ("sweeps", "jobs", "attempts", "results", "cells", "cell_coords")
+    before = {t: c.db_query(f"SELECT * FROM {t} ORDER BY 1, 2") for t in tables}
+    c.start_coordinator(db=db, name="coordinator-v2")
+    check(c.db_query("SELECT value FROM meta WHERE key = 'schema_version'")[0][0] == "3",
+          "not migrated to schema 3")
+    check(c.db_query("SELECT COUNT(*) FROM adaptive_rounds")[0][0] == 0, "adaptive_rounds not empty")
+    after = {t: c.db_query(f"SELECT * FROM {t} ORDER BY 1, 2") for t in tables}
+    for t in tables:
+        # attempts of the fixture's epoch are closed at start; every other row is as it was
+        if t != "attempts":
+            check(after[t] == before[t], f"{t} changed in the migration")
+    (sid,), = c.db_query("SELECT sweep_id FROM sweeps")
+    out = os.path.join(c.tmp, "env-v2")
+    c.envelope(sid, out)
+    check(open(f"{out}/envelope.csv").read() == open(os.path.join(data, "schema_v2_envelope.csv")).read(),
+          "perch envelope of the migrated schema-2 database differs from before")
+    print("ok   migrated 2 -> 3: adaptive_rounds added, rows kept, envelope.csv byte-identical")
+    c.start_worker("w-v2")
+    c.wait_workers(1)
+    adaptive = SWEEP.replace("samples_per_cell: 8", "adaptive: {min_samples: 5, max_samples: 20, depth: 1}")
+    sid2 = c.submit(c.write_sweep("a.yaml", adaptive))
+    check(c.watch(sid2).returncode == 0, "adaptive sweep on the migrated database")
+    rounds = c.db_query("SELECT COUNT(*) FROM adaptive_rounds WHERE sweep_id = ?", sid2)[0][0]
+    check(rounds >= 2, f"{rounds} rounds stored")
+    print(f"ok   an adaptive sweep on the migrated database: {rounds} rounds stored")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ add_library(perch_runner STATIC
   job_runner.cc
   local_run.cc
   planner.cc
+  refined_lattice.cc
   sampler.cc
   sweep.cc
 )

@@ -12,6 +12,11 @@ StatusOr<std::shared_ptr<const SweepProgram>> SweepProgram::Make(
   StatusOr<SweepLayout> layout = SweepLayout::Build(resolved);
   if (!layout.ok()) return layout.status();
   program->layout_ = std::move(*layout);
+  if (resolved.has_adaptive()) {
+    const uint32_t depth = AdaptiveDepth(resolved);
+    PERCH_RETURN_IF_ERROR(RefinedLattice::Check(program->layout_, depth));
+    program->lattice_ = RefinedLattice(program->layout_, depth);
+  }
   StatusOr<Sampler> sampler = Sampler::Make(resolved);
   if (!sampler.ok()) return sampler.status();
   program->sampler_ = std::move(*sampler);
@@ -57,11 +62,13 @@ uint64_t JobRunner::Run(const Job& job, std::vector<CellAggregate>* cells,
                         const std::atomic<bool>* stop, SampleSink* samples) {
   cells->assign(job.cell_end - job.cell_begin, CellAggregate{});
   uint64_t done = 0;
+  const uint32_t grid = program_->layout().num_cells();
   for (uint32_t c = job.cell_begin; c < job.cell_end; ++c) {
+    const CellInfo point = c < grid ? program_->layout().cell(c) : program_->point(c);
     for (uint32_t s = job.sample_begin; s < job.sample_end; ++s) {
       if (stop && stop->load(std::memory_order_relaxed)) return done;
       sim::Scenario sc;
-      const sim::Result r = RunOne(c, s, samples ? &sc : nullptr);
+      const sim::Result r = RunAt(point, c, s, samples ? &sc : nullptr);
       (*cells)[c - job.cell_begin].Add(r);
       if (samples) samples->Add(c, s, sc, r);
       ++done;

@@ -15,6 +15,7 @@
 #include "worker/model/compiled_model.h"
 #include "worker/runner/aggregate.h"
 #include "worker/runner/planner.h"
+#include "worker/runner/refined_lattice.h"
 #include "worker/runner/sampler.h"
 #include "worker/runner/sweep.h"
 #include "worker/sim/simulator.h"
@@ -36,10 +37,18 @@ class SweepProgram {
   const model::CompiledModel& compiled(uint32_t configuration) const {
     return compiled_[configuration];
   }
+  /// Points a job may name: the cells, and for an adaptive sweep every key of its refined
+  /// lattice (refined_lattice.h).
+  uint64_t num_points() const {
+    return spec_.has_adaptive() ? lattice_.num_keys() : layout_.num_cells();
+  }
+  /// The conditions of point `key` (< num_points()).
+  CellInfo point(uint32_t key) const { return lattice_.Point(layout_, key); }
 
  private:
   perch::v1::SweepSpec spec_;
   SweepLayout layout_;
+  RefinedLattice lattice_;
   Sampler sampler_;
   std::vector<model::CompiledModel> compiled_;
 };
@@ -72,7 +81,8 @@ class JobRunner {
   sim::Result RunAt(const CellInfo& point, uint32_t key, uint32_t sample,
                     sim::Scenario* scenario = nullptr);
 
-  /// Runs the job's trajectories in (cell, sample) order, adding each to
+  /// Runs the job's trajectories in (cell, sample) order (cells are points: refined keys of
+  /// an adaptive sweep too), adding each to
   /// (*cells)[cell - job.cell_begin] (resized to the job's cells). Stops between
   /// trajectories once *stop is true. Returns the number of trajectories run.
   uint64_t Run(const Job& job, std::vector<CellAggregate>* cells,

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <thread>
 
 #include "build_info.h"
 #include "service/store/store.h"
@@ -187,6 +188,9 @@ void ServiceWorker::RunnerLoop() {
       cv_.wait(lock, [&] { return stopping_; });
       return;
     }
+    if (options_.test_job_delay_ms > 0) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(options_.test_job_delay_ms));
+    }
     if (!runner) {
       runner = std::make_unique<runner::JobRunner>(program);
     } else if (runner->program() != program.get()) {
@@ -211,8 +215,7 @@ void ServiceWorker::RunJob(runner::JobRunner* runner, const QueuedJob& q) {
   job.cell_end = a.cell_end();
   job.sample_begin = a.sample_begin();
   job.sample_end = a.sample_end();
-  const auto& layout = runner->program()->layout();
-  if (job.cell_end > layout.num_cells() || job.cell_begin >= job.cell_end ||
+  if (job.cell_end > runner->program()->num_points() || job.cell_begin >= job.cell_end ||
       job.sample_begin >= job.sample_end) {
     spdlog::warn("job {} of sweep {} is outside the sweep: ignored", a.job_id(), a.sweep_id());
     return;

@@ -33,6 +33,9 @@ struct WorkerOptions {
   /// Fault injection for tests: after this many jobs, runner threads hang (the messaging
   /// thread, and so DDS liveliness, stays alive). 0 = never.
   int test_hang_after_jobs = 0;
+  /// Fault injection for tests: every job takes at least this long (a slow machine), so a
+  /// test can act between a job's assignment and its result. 0 = no delay.
+  int test_job_delay_ms = 0;
   /// Where it looks for a coordinator, for the "waiting for a coordinator" log line.
   uint32_t domain = 0;
   std::string dds_config_source = "the built-in loopback configuration";

@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   std::string name, config_file;
   int domain = -1;
   bool null_jobs = false, json_logs = false;
-  int hang_after = 0;
+  int hang_after = 0, job_delay_ms = 0;
   app.add_option("--threads", threads, "runner threads (default: all cores)");
   app.add_option("--name", name, "name shown by `perch workers` (default: host-pid)");
   app.add_option("--dds-config", config_file, "Cyclone DDS configuration (default: loopback)");
@@ -35,6 +35,8 @@ int main(int argc, char** argv) {
                "scheduler benchmark only: answer jobs without simulating (only a coordinator "
                "started with --bench-null-jobs gives it work)");
   app.add_option("--test-hang-after", hang_after, "tests only: hang after N jobs")->group("");
+  app.add_option("--test-job-delay-ms", job_delay_ms, "tests only: every job takes this long")
+      ->group("");
   app.set_version_flag("--version", std::string("perch-worker ") + perch::kPerchVersion + " (" +
                                         perch::kGitCommit + ")\n" + perch::kSundialsBuild);
   try {
@@ -63,6 +65,7 @@ int main(int argc, char** argv) {
   options.name = name;
   options.bench_null_jobs = null_jobs;
   options.test_hang_after_jobs = hang_after;
+  options.test_job_delay_ms = job_delay_ms;
   options.domain = perch::service::ResolveDomain(domain);
   if (!config_file.empty()) {
     options.dds_config_source = "Cyclone config " + config_file;
