@@ -68,7 +68,7 @@ def test(c):
     check(new_ids == old_ids, f"worker ids changed value: {old_ids} -> {new_ids}")
     outcomes = c.db_query("SELECT outcome, COUNT(*) FROM attempts GROUP BY outcome")
     check(outcomes == [("completed", 2)], f"attempts by outcome after migration: {outcomes}")
-    print(f"ok   migrated 1 -> 2: worker ids {sorted(new_ids)} as hex text, attempts {outcomes}")
+    print(f"ok   migrated 1 -> 3: worker ids {sorted(new_ids)} as hex text, attempts {outcomes}")
 
     (sid,), = c.db_query("SELECT sweep_id FROM sweeps")
     out = os.path.join(c.tmp, "env")
