@@ -100,6 +100,13 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
   }
   envelope::AdaptivePlan plan(layout, settings);
   envelope::AdaptiveRunOptions options;
+  std::unique_ptr<SamplesCsv> samples;
+  if (state.samples_csv) {
+    auto opened = SamplesCsv::Open(out_dir + "/samples.csv", **program);
+    if (!opened.ok()) return Fail(1, opened.status());
+    samples = std::move(*opened);
+    options.samples = samples.get();
+  }
   options.threads = threads;
   options.stop = &g_stop;
   const bool tty = isatty(STDERR_FILENO) != 0;
@@ -114,6 +121,9 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (!o.quiet) rounds.Finish();
+  if (samples) {
+    if (Status st = samples->Close(); !st.ok()) return Fail(1, st);
+  }
   const envelope::Envelope env = envelope::BuildAdaptiveEnvelope(spec.name(), layout, plan);
   const envelope::Provenance prov = envelope::MakeProvenance(spec, env.complete);
   if (Status st = envelope::WriteEnvelopeOutputs(out_dir, env, prov, spec, measured); !st.ok()) {
@@ -135,8 +145,8 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
       result.complete ? "" : " - interrupted, the rounds done written");
   std::printf(
       "envelope: %s/envelope.csv, envelope.csv-metadata.json, envelope.json, "
-      "envelope.svg, envelope.png\n",
-      out_dir.c_str());
+      "envelope.svg, envelope.png%s\n",
+      out_dir.c_str(), samples ? ", samples.csv" : "");
   std::printf("%s", envelope::SummaryText(env).c_str());
   return result.complete ? 0 : 130;
 }
@@ -323,11 +333,6 @@ int RunSweep(const RunOptions& o) {
   }
   state.spec = std::move(*spec);
   if (o.adaptive && !state.spec.has_adaptive()) state.spec.mutable_adaptive();
-  if (state.spec.has_adaptive() && (o.samples_csv || o.samples_deprecated)) {
-    return Fail(2, Status::InvalidArgument(
-                       "--samples-csv is not available for adaptive sweeps yet (their points "
-                       "take samples in rounds); run without it, or without `adaptive:`"));
-  }
   if (!o.measured_file.empty()) {
     auto trials = trials::ReadTrials(o.measured_file);
     if (!trials.ok()) return Fail(2, trials.status());

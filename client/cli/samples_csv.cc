@@ -67,7 +67,8 @@ StatusOr<std::unique_ptr<SamplesCsv>> SamplesCsv::Open(const std::string& path,
 void SamplesCsv::WriteJob(const std::vector<Row>& rows) {
   std::string out;
   for (const Row& r : rows) {
-    const runner::CellInfo& cell = program_.layout().cell(r.cell);
+    // (An adaptive sweep's refined points have keys past the cells: point() decodes them.)
+    const runner::CellInfo cell = program_.point(r.cell);
     const sim::Scenario& sc = r.scenario;
     const auto& f = r.result.figures;
     char buf[512];

@@ -47,6 +47,8 @@ AdaptiveRunResult RunAdaptively(std::shared_ptr<const runner::SweepProgram> prog
       total += r.samples();
     }
     std::vector<runner::CellAggregate> results(chunks.size());
+    std::vector<std::vector<runner::OrderedSampleWriter::Row>> rows(options.samples ? chunks.size()
+                                                                                    : 0);
     std::atomic<size_t> next{0};
     std::atomic<uint64_t> done{0};
     std::atomic<bool> interrupted{false};
@@ -64,7 +66,16 @@ AdaptiveRunResult RunAdaptively(std::shared_ptr<const runner::SweepProgram> prog
         const Chunk& c = chunks[index];
         const AdaptivePoint& point = plan->points()[c.point];
         for (uint32_t s = c.sample_begin; s < c.sample_end; ++s) {
-          results[index].Add(runner.RunAt(point.info, point.key, s));
+          if (options.samples) {
+            runner::OrderedSampleWriter::Row row;
+            row.cell = point.key;
+            row.sample = s;
+            row.result = runner.RunAt(point.info, point.key, s, &row.scenario);
+            results[index].Add(row.result);
+            rows[index].push_back(std::move(row));
+          } else {
+            results[index].Add(runner.RunAt(point.info, point.key, s));
+          }
         }
         done += c.sample_end - c.sample_begin;
         if (options.on_progress) {
@@ -86,6 +97,7 @@ AdaptiveRunResult RunAdaptively(std::shared_ptr<const runner::SweepProgram> prog
       break;
     }
     for (size_t i = 0; i < chunks.size(); ++i) plan->Add(chunks[i].point, results[i]);
+    for (const auto& chunk_rows : rows) options.samples->WriteJob(chunk_rows);
     plan->EndRound();
     if (options.on_progress) options.on_progress(progress(0, 0));
   }

@@ -16,6 +16,7 @@
 
 #include "client/envelope/adaptive_plan.h"
 #include "worker/runner/job_runner.h"
+#include "worker/runner/local_run.h"
 
 namespace perch::envelope {
 
@@ -36,6 +37,9 @@ struct AdaptiveRunOptions {
   /// Called after every round and about every progress_interval_s within one.
   std::function<void(const AdaptiveProgress&)> on_progress;
   double progress_interval_s = 0.2;
+  /// `--samples-csv`: every trajectory of each finished round, written at the round's end
+  /// in point order, then sample order (an unfinished round writes none).
+  runner::OrderedSampleWriter* samples = nullptr;
 };
 
 struct AdaptiveRunResult {

@@ -144,10 +144,6 @@ PY
 out=$("$perch" run --resume "$tmp/int" 2>&1); code=$?
 [ "$code" = 2 ] && echo "$out" | grep -q "adaptive run, which cannot be resumed" && ok "--resume of an adaptive run refused" || fail "--resume adaptive: $code $out"
 
-# --- perch submit refuses adaptive sweeps (before any connection), never runs them uniformly
-out=$("$perch" submit "$tmp/adaptive.yaml" --timeout 1 2>&1); code=$?
-[ "$code" = 2 ] && echo "$out" | grep -q "adaptive sweeps run embedded only" && ok "perch submit refuses an adaptive sweep" || fail "submit adaptive: $code $out"
-
 # --- bad adaptive blocks: file:line, exit 2, nothing written ---------------------------
 bad() {  # NAME YAML-BLOCK EXPECTED-TEXT
   printf 'extends: %s\nname: bad\n%s\n' "$tmp/small.yaml" "$2" >"$tmp/$1.yaml"
@@ -166,7 +162,32 @@ bad minmax 'adaptive:
 bad confidence 'adaptive: {confidence: 1.5}' "confidence"
 bad unknown 'adaptive: {levls: [0.5]}' "levls"
 bad depth 'adaptive: {depth: 12}' "depth"
-out=$("$perch" run "$tmp/adaptive.yaml" --samples-csv --out "$tmp/sc" --quiet 2>&1); code=$?
-[ "$code" = 2 ] && echo "$out" | grep -q "samples-csv" && ok "--samples-csv refused for adaptive" || fail "--samples-csv: $code $out"
+
+# --- --samples-csv: every trajectory of every round, the same bytes for any threads ------
+"$perch" run "$tmp/adaptive.yaml" --samples-csv --out "$tmp/sc1" --threads 1 --quiet >/dev/null || fail "--samples-csv, 1 thread"
+"$perch" run "$tmp/adaptive.yaml" --samples-csv --out "$tmp/sc2" --threads 2 --quiet >/dev/null || fail "--samples-csv, 2 threads"
+cmp -s "$tmp/sc1/samples.csv" "$tmp/sc2/samples.csv" && ok "adaptive samples.csv identical with 1 and 2 threads" || fail "adaptive samples.csv differs between threads"
+cmp -s "$tmp/sc1/envelope.csv" "$tmp/a1/envelope.csv" && ok "--samples-csv leaves envelope.csv as it was" || fail "envelope.csv changed with --samples-csv"
+/usr/bin/python3 - "$tmp/sc1" <<'PY' && ok "adaptive samples.csv: one row per trajectory, counts and coordinates of envelope.csv" || fail "adaptive samples.csv contents"
+import csv, collections, sys
+d = sys.argv[1]
+env = {r["cell"]: r for r in csv.DictReader(open(d + "/envelope.csv"))}
+rows = list(csv.DictReader(open(d + "/samples.csv")))
+assert len(rows) == sum(int(r["n"]) for r in env.values()), (len(rows), "rows")
+by = collections.defaultdict(list)
+for r in rows:
+    by[r["cell"]].append(r)
+assert set(by) == set(env), "points differ"
+refined = 0
+for cell, rs in by.items():
+    e = env[cell]
+    assert sorted(int(r["sample"]) for r in rs) == list(range(int(e["n"]))), cell
+    assert sum(r["outcome"] == "success" for r in rs) == int(e["k"]), cell
+    assert all(abs(float(r["cell_normal_velocity_m_s"]) - float(e["normal_velocity_m_s"])) < 1e-6 and
+               abs(float(r["cell_tangential_velocity_m_s"]) - float(e["tangential_velocity_m_s"])) < 1e-6
+               for r in rs), cell
+    refined += e["depth"] != "0"
+assert refined > 0, "no refined point in samples.csv"
+PY
 
 finish adaptive_cli_test

@@ -37,7 +37,7 @@ double RefinedLattice::FineValue(const std::vector<double>& values, uint32_t i, 
 }
 
 CellInfo RefinedLattice::Point(const SweepLayout& layout, uint32_t key) const {
-  if (key < num_cells_) return layout.cell(key);
+  if (key < num_cells_ || panels_ == 0) return layout.cell(key);  // (no lattice: cells only)
   const uint64_t place = key - num_cells_;
   const uint32_t i = static_cast<uint32_t>(place % ni_);
   const uint32_t j = static_cast<uint32_t>((place / ni_) % nj_);
