@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <memory>
@@ -66,7 +67,9 @@ std::string Absolute(const std::string& path) {
 }
 
 // An adaptive sweep (client/envelope/ADAPTIVE.md): rounds until every point is decided, at
-// max_samples or out of budget; a stop keeps the rounds done (no --resume yet).
+// max_samples or out of budget; a stop keeps the rounds done. The finished rounds are saved
+// in DIR/.perch-run (at most every --checkpoint-interval, and at a stop), so `--resume DIR`
+// replays them and goes on; `state.adaptive_rounds` holds them when resuming.
 int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunState& state) {
   std::vector<envelope::MeasuredPoint> measured;
   if (!state.measured.empty()) {
@@ -78,8 +81,11 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
   if (!program.ok()) return Fail(2, program.status());
   const runner::SweepLayout& layout = (*program)->layout();
   if (Status st = envelope::MakeDirectories(out_dir); !st.ok()) return Fail(2, st);
-  RemoveRunState(out_dir);
-  envelope::RemoveStaleOutputs(out_dir, /*keep_samples=*/false);
+  const bool resuming = !state.adaptive_rounds.empty();
+  if (!resuming) {
+    RemoveRunState(out_dir);
+    envelope::RemoveStaleOutputs(out_dir, /*keep_samples=*/false);
+  }
   const perch::v1::SweepSpec& spec = state.spec;
   const envelope::AdaptiveSettings settings = envelope::SettingsOf(spec);
   const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
@@ -99,14 +105,50 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
                  threads, threads == 1 ? "" : "s");
   }
   envelope::AdaptivePlan plan(layout, settings);
+  RunState checkpoint = state;  // the finished rounds, saved as they come
+  if (resuming) {
+    std::vector<std::vector<envelope::SampleRequest>> requests;
+    std::vector<std::vector<runner::CellAggregate>> results;
+    for (const AdaptiveRoundState& r : state.adaptive_rounds) {
+      requests.push_back(r.requests);
+      results.push_back(r.results);
+    }
+    if (Status st = envelope::ReplayRounds(requests, results, &plan); !st.ok()) {
+      return Fail(2, st.WithContext(RunStateDir(out_dir) + "/state.json"));
+    }
+    if (!o.quiet) {
+      std::fprintf(stderr, "perch run: resuming after round %u (%s trajectories)\n", plan.rounds(),
+                   Grouped(plan.used()).c_str());
+    }
+  }
   envelope::AdaptiveRunOptions options;
   std::unique_ptr<SamplesCsv> samples;
   if (state.samples_csv) {
-    auto opened = SamplesCsv::Open(out_dir + "/samples.csv", **program);
+    auto opened = SamplesCsv::Open(out_dir + "/samples.csv", **program,
+                                   resuming ? static_cast<long>(state.samples_csv_bytes) : -1);
     if (!opened.ok()) return Fail(1, opened.status());
     samples = std::move(*opened);
     options.samples = samples.get();
   }
+  auto save = [&]() -> Status {
+    if (samples) {
+      samples->Flush();
+      checkpoint.samples_csv_bytes = samples->bytes();
+    }
+    return WriteRunState(out_dir, checkpoint);
+  };
+  auto last_save = std::chrono::steady_clock::now();
+  options.on_round = [&](const std::vector<envelope::SampleRequest>& requests,
+                         const std::vector<runner::CellAggregate>& results) {
+    checkpoint.adaptive_rounds.push_back({requests, results});
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_save).count() >= o.checkpoint_interval_s) {
+      last_save = now;
+      if (Status st = save(); !st.ok()) {
+        std::fprintf(stderr, "perch run: warning: checkpoint: %s\n", st.message().c_str());
+      }
+    }
+  };
   options.threads = threads;
   options.stop = &g_stop;
   const bool tty = isatty(STDERR_FILENO) != 0;
@@ -121,9 +163,13 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (!o.quiet) rounds.Finish();
+  if (!result.complete) {
+    if (Status st = save(); !st.ok()) return Fail(1, st.WithContext("saving the rounds done"));
+  }
   if (samples) {
     if (Status st = samples->Close(); !st.ok()) return Fail(1, st);
   }
+  if (result.complete) RemoveRunState(out_dir);
   const envelope::Envelope env = envelope::BuildAdaptiveEnvelope(spec.name(), layout, plan);
   const envelope::Provenance prov = envelope::MakeProvenance(spec, env.complete);
   if (Status st = envelope::WriteEnvelopeOutputs(out_dir, env, prov, spec, measured); !st.ok()) {
@@ -148,6 +194,7 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
       "envelope.svg, envelope.png%s\n",
       out_dir.c_str(), samples ? ", samples.csv" : "");
   std::printf("%s", envelope::SummaryText(env).c_str());
+  if (!result.complete) std::printf("continue with: perch run --resume %s\n", out_dir.c_str());
   return result.complete ? 0 : 130;
 }
 
@@ -295,16 +342,10 @@ int RunSweep(const RunOptions& o) {
           std::printf("%s: already complete, nothing to resume\n", o.resume_dir.c_str());
           return 0;
         }
-        if (env.ok() && env->adaptive) {
-          return Fail(2, Status::InvalidArgument(
-                             o.resume_dir +
-                             " holds an interrupted adaptive run, which cannot be resumed yet "
-                             "(it keeps the rounds done); run the sweep again with --out " +
-                             o.resume_dir + " to start it over"));
-        }
       }
       return Fail(2, state.status());
     }
+    if (state->spec.has_adaptive()) return ExecuteAdaptive(o, o.resume_dir, *state);
     return Execute(o, o.resume_dir, std::move(*state));
   }
   if (o.sweep_file.empty() || o.out_dir.empty()) {

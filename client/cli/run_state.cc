@@ -16,6 +16,9 @@ namespace perch::cli {
 namespace {
 
 constexpr const char* kFormat = "perch.run-state.v1";
+// An adaptive run's: v1's keys plus "adaptive_rounds" (a perch that reads only v1 refuses it
+// rather than resume it uniformly).
+constexpr const char* kAdaptiveFormat = "perch.run-state-adaptive.v1";
 
 std::string Read(const std::string& path, bool* ok) {
   std::ifstream in(path, std::ios::binary);
@@ -46,7 +49,7 @@ Status WriteRunState(const std::string& out_dir, const RunState& s) {
   }
   PERCH_RETURN_IF_ERROR(WriteFileAtomically(dir + "/sweep.binpb", spec));
   nlohmann::json j;
-  j["format"] = kFormat;
+  j["format"] = s.spec.has_adaptive() ? kAdaptiveFormat : kFormat;
   j["sweep_name"] = s.spec.name();
   j["cells_per_job"] = s.job_size.cells;
   j["samples_per_job"] = s.job_size.samples;
@@ -80,6 +83,27 @@ Status WriteRunState(const std::string& out_dir, const RunState& s) {
     cells.push_back(row);
   }
   j["cells"] = cells;
+  if (!s.adaptive_rounds.empty()) {
+    // Per round, per request: [point, sample_begin, sample_end, then the aggregate as in
+    // "cells" from n on].
+    nlohmann::json rounds = nlohmann::json::array();
+    for (const AdaptiveRoundState& r : s.adaptive_rounds) {
+      nlohmann::json round = nlohmann::json::array();
+      for (size_t i = 0; i < r.requests.size() && i < r.results.size(); ++i) {
+        const runner::CellAggregate& a = r.results[i];
+        nlohmann::json row = {r.requests[i].point, r.requests[i].sample_begin,
+                              r.requests[i].sample_end, a.n};
+        for (uint32_t count : a.counts) row.push_back(count);
+        row.push_back(a.latched);
+        row.push_back(a.sum_peak_force);
+        row.push_back(a.sum_margin);
+        row.push_back(a.sum_latch_time);
+        round.push_back(row);
+      }
+      rounds.push_back(round);
+    }
+    j["adaptive_rounds"] = rounds;
+  }
   return WriteFileAtomically(dir + "/state.json", j.dump() + "\n");
 }
 
@@ -99,9 +123,10 @@ StatusOr<RunState> ReadRunState(const std::string& out_dir) {
   }
   try {
     const nlohmann::json j = nlohmann::json::parse(text);
-    if (j.at("format") != kFormat) {
+    const std::string expected = s.spec.has_adaptive() ? kAdaptiveFormat : kFormat;
+    if (j.at("format") != expected) {
       return Status::Corruption(dir + "/state.json: format " + j.at("format").dump() +
-                                ", this perch reads " + kFormat);
+                                ", this perch reads " + expected + " for this sweep");
     }
     s.job_size.cells = j.at("cells_per_job").get<uint32_t>();
     s.job_size.samples = j.at("samples_per_job").get<uint32_t>();
@@ -126,6 +151,27 @@ StatusOr<RunState> ReadRunState(const std::string& out_dir) {
       a.sum_peak_force = row.at(3 + sim::kNumOutcomes).get<int64_t>();
       a.sum_margin = row.at(4 + sim::kNumOutcomes).get<int64_t>();
       a.sum_latch_time = row.at(5 + sim::kNumOutcomes).get<int64_t>();
+    }
+    if (j.contains("adaptive_rounds")) {
+      for (const auto& round : j.at("adaptive_rounds")) {
+        AdaptiveRoundState r;
+        for (const auto& row : round) {
+          envelope::SampleRequest q;
+          q.point = row.at(0).get<uint32_t>();
+          q.sample_begin = row.at(1).get<uint32_t>();
+          q.sample_end = row.at(2).get<uint32_t>();
+          runner::CellAggregate a;
+          a.n = row.at(3).get<uint32_t>();
+          for (int o = 0; o < sim::kNumOutcomes; ++o) a.counts[o] = row.at(4 + o).get<uint32_t>();
+          a.latched = row.at(4 + sim::kNumOutcomes).get<uint32_t>();
+          a.sum_peak_force = row.at(5 + sim::kNumOutcomes).get<int64_t>();
+          a.sum_margin = row.at(6 + sim::kNumOutcomes).get<int64_t>();
+          a.sum_latch_time = row.at(7 + sim::kNumOutcomes).get<int64_t>();
+          r.requests.push_back(q);
+          r.results.push_back(a);
+        }
+        s.adaptive_rounds.push_back(std::move(r));
+      }
     }
   } catch (const nlohmann::json::exception& e) {
     return Status::Corruption(dir + "/state.json: " + e.what());

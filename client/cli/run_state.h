@@ -3,18 +3,27 @@
 // sweep (sweep.binpb, deterministic Protobuf), the job size, which jobs of the plan are
 // done and the exact per-cell aggregates of exactly those jobs (state.json, format
 // perch.run-state.v1), so the resumed run ends with the same bits as an uninterrupted one.
+// For an adaptive sweep it holds the finished rounds instead: each round's requests and their
+// exact aggregates, replayed through the same AdaptivePlan.
 #pragma once
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "client/envelope/adaptive_plan.h"
 #include "common/util/status.h"
 #include "perch/v1/sweep.pb.h"
 #include "worker/runner/aggregate.h"
 #include "worker/runner/planner.h"
 
 namespace perch::cli {
+
+/// A finished round of an adaptive run: its requests and the exact aggregate of each.
+struct AdaptiveRoundState {
+  std::vector<envelope::SampleRequest> requests;
+  std::vector<runner::CellAggregate> results;  // one per request
+};
 
 struct RunState {
   perch::v1::SweepSpec spec;  // resolved
@@ -24,6 +33,9 @@ struct RunState {
   std::string measured;           // absolute path of --measured, or empty
   std::vector<uint8_t> done_jobs;
   std::vector<runner::CellAggregate> done_cells;
+  /// Adaptive sweeps: the finished rounds, replayed by `--resume` (state.json
+  /// "adaptive_rounds"; done_jobs and done_cells stay empty).
+  std::vector<AdaptiveRoundState> adaptive_rounds;
 };
 
 /// DIR/.perch-run

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <mutex>
+#include <string>
 #include <thread>
 
 namespace perch::envelope {
@@ -13,9 +14,33 @@ constexpr uint32_t kChunk = 64;
 
 struct Chunk {
   uint32_t point, sample_begin, sample_end;
+  size_t request;  // index into the round's requests
 };
 
 }  // namespace
+
+Status ReplayRounds(const std::vector<std::vector<SampleRequest>>& requests,
+                    const std::vector<std::vector<runner::CellAggregate>>& results,
+                    AdaptivePlan* plan) {
+  for (size_t r = 0; r < requests.size(); ++r) {
+    const std::vector<SampleRequest> decided = plan->BeginRound();
+    bool same = decided.size() == requests[r].size() && results[r].size() == requests[r].size();
+    for (size_t i = 0; same && i < decided.size(); ++i) {
+      same = decided[i].point == requests[r][i].point &&
+             decided[i].sample_begin == requests[r][i].sample_begin &&
+             decided[i].sample_end == requests[r][i].sample_end &&
+             results[r][i].n == requests[r][i].samples();
+    }
+    if (!same) {
+      return Status::InvalidArgument("round " + std::to_string(r + 1) +
+                                     " as saved is not the one this perch decides from the "
+                                     "earlier rounds (written by another version?)");
+    }
+    for (size_t i = 0; i < decided.size(); ++i) plan->Add(decided[i].point, results[r][i]);
+    plan->EndRound();
+  }
+  return Status::Ok();
+}
 
 AdaptiveRunResult RunAdaptively(std::shared_ptr<const runner::SweepProgram> program,
                                 AdaptivePlan* plan, const AdaptiveRunOptions& options) {
@@ -40,9 +65,10 @@ AdaptiveRunResult RunAdaptively(std::shared_ptr<const runner::SweepProgram> prog
     if (requests.empty()) break;
     std::vector<Chunk> chunks;
     uint64_t total = 0;
-    for (const SampleRequest& r : requests) {
+    for (size_t q = 0; q < requests.size(); ++q) {
+      const SampleRequest& r = requests[q];
       for (uint32_t s = r.sample_begin; s < r.sample_end; s += kChunk) {
-        chunks.push_back({r.point, s, std::min(r.sample_end, s + kChunk)});
+        chunks.push_back({r.point, s, std::min(r.sample_end, s + kChunk), q});
       }
       total += r.samples();
     }
@@ -98,7 +124,13 @@ AdaptiveRunResult RunAdaptively(std::shared_ptr<const runner::SweepProgram> prog
     }
     for (size_t i = 0; i < chunks.size(); ++i) plan->Add(chunks[i].point, results[i]);
     for (const auto& chunk_rows : rows) options.samples->WriteJob(chunk_rows);
+    std::vector<runner::CellAggregate> per_request;
+    if (options.on_round) {
+      per_request.resize(requests.size());
+      for (size_t i = 0; i < chunks.size(); ++i) per_request[chunks[i].request].Merge(results[i]);
+    }
     plan->EndRound();
+    if (options.on_round) options.on_round(requests, per_request);
     if (options.on_progress) options.on_progress(progress(0, 0));
   }
   result.complete = !stopped && plan->done();

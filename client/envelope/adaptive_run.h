@@ -40,6 +40,11 @@ struct AdaptiveRunOptions {
   /// `--samples-csv`: every trajectory of each finished round, written at the round's end
   /// in point order, then sample order (an unfinished round writes none).
   runner::OrderedSampleWriter* samples = nullptr;
+  /// Called after each finished round (its samples written) with its requests and the
+  /// exact aggregate of each: what `perch run --resume` replays.
+  std::function<void(const std::vector<SampleRequest>& requests,
+                     const std::vector<runner::CellAggregate>& results)>
+      on_round;
 };
 
 struct AdaptiveRunResult {
@@ -47,6 +52,12 @@ struct AdaptiveRunResult {
   double seconds = 0;
   AdaptiveProgress progress;
 };
+
+/// Replays finished rounds (a resumed run's) into a fresh `plan`: each round must be the one
+/// the plan decides (InvalidArgument naming the round otherwise).
+Status ReplayRounds(const std::vector<std::vector<SampleRequest>>& requests,
+                    const std::vector<std::vector<runner::CellAggregate>>& results,
+                    AdaptivePlan* plan);
 
 /// Runs `plan`'s rounds with `program`'s trajectories until it is done or stopped.
 AdaptiveRunResult RunAdaptively(std::shared_ptr<const runner::SweepProgram> program,

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # `perch run` of adaptive sweeps end to end (client/envelope/ADAPTIVE.md), real process and
-# files: byte-identical envelopes for 1 and 2 threads; grid points drawn exactly as a uniform
+# files: byte-identical envelopes for 1 and 2 threads, and after Ctrl-C or SIGKILL and --resume; grid points drawn exactly as a uniform
 # sweep's (seed, cell, sample); valid intervals and verdicts; refined rows with their depth;
 # the budget held; --adaptive defaults; bad `adaptive:` blocks refused with file:line.
 # Usage: adaptive_cli_test.sh PATH/TO/perch SOURCE_DIR
@@ -127,10 +127,21 @@ rows = list(csv.DictReader(open(sys.argv[1] + "/envelope.csv")))
 assert min(int(r["n"]) for r in rows) == 10 and max(int(r["n"]) for r in rows) <= 1000
 PY
 
-# --- Ctrl-C: the rounds done are written, marked incomplete; --resume says it cannot ----
-"$perch" run "$src/client/examples/vertical-wall.yaml" --adaptive --out "$tmp/int" --threads 1 --quiet >/dev/null &
+# --- Ctrl-C and SIGKILL: the rounds done are kept; --resume ends as an uninterrupted run ---
+vwa="$src/client/examples/vertical-wall-adaptive.yaml"
+"$perch" run "$vwa" --out "$tmp/full" --threads 2 --samples-csv --quiet >/dev/null || fail "uninterrupted adaptive run"
+wait_state() {  # DIR PID: until DIR/.perch-run/state.json holds 2 saved rounds (or PID ends)
+  for _ in $(seq 1 600); do
+    /usr/bin/python3 -c 'import json,sys; sys.exit(0 if len(json.load(open(sys.argv[1]))["adaptive_rounds"]) >= 2 else 1)' \
+      "$1/.perch-run/state.json" 2>/dev/null && return 0
+    kill -0 "$2" 2>/dev/null || return 1
+    sleep 0.02
+  done
+  return 1
+}
+"$perch" run "$vwa" --out "$tmp/int" --threads 1 --checkpoint-interval 0.01 --quiet >/dev/null &
 pid=$!
-sleep 1.5
+wait_state "$tmp/int" $pid || fail "no checkpoint of an adaptive run"
 kill -INT $pid
 wait $pid; code=$?
 /usr/bin/python3 - "$tmp/int" "$code" <<'PY' && ok "interrupted adaptive run: exit 130, partial envelope" || fail "interrupted adaptive run (exit $code)"
@@ -141,8 +152,23 @@ assert env["provenance"]["complete"] is False
 points = env["cells"] + env["adaptive"]["refined"]
 assert any(c["stop"] == "running" for c in points), "nothing left running"
 PY
-out=$("$perch" run --resume "$tmp/int" 2>&1); code=$?
-[ "$code" = 2 ] && echo "$out" | grep -q "adaptive run, which cannot be resumed" && ok "--resume of an adaptive run refused" || fail "--resume adaptive: $code $out"
+"$perch" run --resume "$tmp/int" --threads 2 --quiet >/dev/null || fail "--resume of an interrupted adaptive run"
+for f in envelope.csv envelope.json; do
+  cmp -s "$tmp/int/$f" "$tmp/full/$f" && ok "Ctrl-C, --resume: $f as uninterrupted" || fail "Ctrl-C, --resume: $f differs"
+done
+[ ! -e "$tmp/int/.perch-run" ] && ok "state removed once complete" || fail ".perch-run left after completion"
+"$perch" run "$vwa" --out "$tmp/kill" --threads 1 --samples-csv --checkpoint-interval 0.01 --quiet >/dev/null &
+pid=$!
+wait_state "$tmp/kill" $pid || fail "no checkpoint of an adaptive run (samples)"
+sleep 0.3
+kill -KILL $pid
+wait $pid 2>/dev/null; code=$?
+[ "$code" = 137 ] && [ -e "$tmp/kill/.perch-run/state.json" ] && [ -e "$tmp/kill/samples.csv.part" ] &&
+  ok "adaptive run killed mid-way with its rounds saved" || fail "not killed mid-way (exit $code)"
+"$perch" run --resume "$tmp/kill" --threads 2 --quiet >/dev/null || fail "--resume of a killed adaptive run"
+for f in envelope.csv envelope.json samples.csv; do
+  cmp -s "$tmp/kill/$f" "$tmp/full/$f" && ok "SIGKILL, --resume: $f as uninterrupted" || fail "SIGKILL, --resume: $f differs"
+done
 
 # --- bad adaptive blocks: file:line, exit 2, nothing written ---------------------------
 bad() {  # NAME YAML-BLOCK EXPECTED-TEXT
