@@ -54,13 +54,6 @@ uint64_t AdaptiveRounds::round_total() const {
   return n;
 }
 
-uint64_t AdaptiveRounds::round_done() const {
-  if (!round_running()) return 0;
-  uint64_t n = 0;
-  for (const RoundRequest& r : current_) n += Stored(r.key, r.sample_begin, r.sample_end).n;
-  return n;
-}
-
 AdaptiveRounds::Next AdaptiveRounds::Advance(int64_t now_ms) {
   Next next;
   for (;;) {

@@ -54,8 +54,7 @@ class AdaptiveRounds {
   /// Rounds decided (stored), the running one included.
   uint32_t decided() const { return static_cast<uint32_t>(stored_.size()); }
   bool round_running() const { return begun_ && !unconfirmed_; }
-  /// Trajectories stored of the running round, and requested by it.
-  uint64_t round_done() const;
+  /// Trajectories requested by the running round.
   uint64_t round_total() const;
 
   /// Jobs for a round's requests: consecutive points (keys k, k + 1, ...) asking for the same

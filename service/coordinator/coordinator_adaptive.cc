@@ -124,7 +124,11 @@ void Coordinator::AdaptiveStatusOf(const SweepState& s, perch::v1::AdaptiveStatu
   out->set_open_points(plan.open_points());
   out->set_used(plan.used());
   out->set_budget(plan.settings().budget);
-  out->set_round_done(s.rounds->round_done());
+  // The running round's stored trajectories: every stored job's but the finished rounds'
+  // (the plan only reads a round's results once it is complete).
+  const bool running = s.rounds->round_running();
+  out->set_round_done(
+      running && s.trajectories_done > plan.used() ? s.trajectories_done - plan.used() : 0);
   out->set_round_total(s.rounds->round_total());
 }
 

@@ -83,6 +83,7 @@ TEST(CoordinatorTest, SubmitExtendAndResume) {
     EXPECT_EQ(a.points(), 756u);
     EXPECT_EQ(a.open_points(), 756u);
     EXPECT_EQ(a.round_total(), 7560u);
+    EXPECT_EQ(a.round_done(), 0u);
     EXPECT_EQ(st->sweeps(0).trajectories_total(), 7560u);
     ASSERT_TRUE(reply.ok()) << reply.status().message();
     sweep_id = reply->sweep_id();

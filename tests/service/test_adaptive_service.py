@@ -17,7 +17,10 @@ each, --test-job-delay-ms, so the test sees each state before it changes.)
 
 import json
 import os
+import re
+import signal
 import sys
+import time
 
 from harness import check, identical, main
 
@@ -99,7 +102,7 @@ def test_restarts(c):
     emb = c.run_embedded(sweep, os.path.join(c.tmp, "emb"))
     jobs_args = ("--cells-per-job", "1", "--samples-per-job", "10")
     c.start_coordinator(args=jobs_args, name="coordinator-1")
-    c.start_worker("w1", threads=2, args=("--test-job-delay-ms", "50"))
+    worker = c.start_worker("w1", threads=2, args=("--test-job-delay-ms", "50"))
     c.wait_workers(1)
     sid = c.submit(sweep)
 
@@ -125,7 +128,17 @@ def test_restarts(c):
     # Inside a round: some of a later round's results stored, not all.
     c.wait_until("inside a later round", lambda: state()[0] > r and 0 < state()[1] < state()[2],
                  60, 0.01)
+    # The worker paused there: perch status shows the round's progress so far.
+    worker.kill(signal.SIGSTOP)
+    time.sleep(0.3)
+    st = c.perch("status", sid).stdout
+    m = re.search(r"round (\d+): (\d+) of (\d+) points open, ([\d,]+) trajectories, .* \(this round ([\d,]+)/([\d,]+)\)", st)
+    check(m, f"status inside a round: {st}")
+    got, want = (int(m.group(i).replace(",", "")) for i in (5, 6))
+    check(0 < got < want, f"status inside a round: {got}/{want} trajectories")
+    print(f"ok   perch status inside a round: {m.group(0)}")
     r2, done, jobs = restart(3, "inside a round")
+    worker.kill(signal.SIGCONT)
     check(r2 > r and 0 < done < jobs, f"not inside a round: round {r2}, {done} of {jobs} jobs")
     w = c.watch(sid)
     check(w.returncode == 0, f"watch: {w.returncode} {w.stderr}")
