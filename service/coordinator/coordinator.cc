@@ -147,6 +147,7 @@ void Coordinator::Step(int timeout_ms) {
   for (const Message& m : inbox_) Handle(m);
   CheckTimeouts(now);
   FlushResults(now);
+  CloseIdleResults(now);
   AdvanceAdaptiveSweeps();
   if (store_ok_) Schedule(now);
   if (store_ok_ && store_->in_transaction()) {
