@@ -3,6 +3,9 @@
 #
 #   deploy/setup.sh            install Debian packages (as root) and build the -O2 SUNDIALS
 #   deploy/setup.sh --no-apt   only build SUNDIALS (packages already present)
+#   deploy/setup.sh --build-only  only the packages that build perch, perch-coordinator and
+#                              perch-worker (BUILD_PACKAGES), then SUNDIALS: the image's
+#                              build stage (deploy/docker/Dockerfile) runs this
 #
 # Why the local SUNDIALS: Debian's libsundials is compiled without optimisation; CVODE
 # runs ~2.7x slower than the same 6.4.1 source built with -O2. We build CVODE and ARKODE
@@ -14,15 +17,27 @@ set -euo pipefail
 PERCH_DEPS=${PERCH_DEPS:-/opt/perch-deps}
 SUNDIALS_PREFIX="$PERCH_DEPS/sundials-6.4.1-O2"
 do_apt=1
-[ "${1:-}" = "--no-apt" ] && do_apt=0
+build_only=0
+case "${1:-}" in
+  --no-apt) do_apt=0 ;;
+  --build-only) build_only=1 ;;
+esac
 
-PACKAGES=(
-  g++ make cmake pkg-config git dpkg-dev ca-certificates
-  cyclonedds-dev cyclonedds-tools libsundials-dev libeigen3-dev
+# What the three binaries need to build (configured with -DPERCH_PYTHON=OFF; idlc is in cyclonedds-tools; CMake
+# requires GTest and benchmark at configure time; ccache: the image build keeps its
+# compiler cache in a BuildKit cache mount).
+BUILD_PACKAGES=(
+  g++ make cmake pkg-config git dpkg-dev ca-certificates ccache
+  cyclonedds-dev cyclonedds-tools libeigen3-dev
   libprotobuf-dev protobuf-compiler libspdlog-dev libfmt-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev
-  libsqlite3-dev sqlite3 libyaml-cpp-dev librandom123-dev libboost-math-dev
-  libnlopt-cxx-dev libnlopt-dev libcairo2-dev libcpp-httplib-dev
+  libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libsqlite3-dev libyaml-cpp-dev librandom123-dev libboost-math-dev
+  libnlopt-cxx-dev libnlopt-dev libcairo2-dev libcpp-httplib-dev libssl-dev
+)
+PACKAGES=(
+  "${BUILD_PACKAGES[@]}"
+  libsundials-dev
+  sqlite3
   iproute2 procps openssl python3
   python3-yaml yamllint docker-compose systemd
   python3-pandas zsh bash-completion man-db
@@ -30,7 +45,11 @@ PACKAGES=(
   chromium chromium-driver python3-selenium libssl-dev
   # the Python package (import perch, client/python): pybind11 and what its results use
   pybind11-dev python3-pybind11 python3-dev python3-numpy python3-matplotlib python3-pytest
+  # the image test (tests/deploy/test_docker_image.py): a real Docker engine and the
+  # debian:bookworm base made from Debian's mirror (no image registry is needed)
+  docker.io debootstrap
 )
+[ "$build_only" = 1 ] && PACKAGES=("${BUILD_PACKAGES[@]}")
 
 log() { printf '[setup] %s\n' "$*"; }
 

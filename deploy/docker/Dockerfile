@@ -1,33 +1,48 @@
-# Perch images, Debian 12. Build from the repository root:
+# Perch images, Debian 12. Build from the repository root (BuildKit: Docker 23 and later
+# use it by default; on Debian 12's docker.io 20.10 set DOCKER_BUILDKIT=1):
 #
-#   docker build -f deploy/docker/Dockerfile -t perch:latest .
+#   DOCKER_BUILDKIT=1 docker build --network host -f deploy/docker/Dockerfile -t perch:latest .
 #
-# Stage "build" is a full Debian with the compilers; it runs deploy/setup.sh (the same
-# script a lab machine runs: Debian packages and the -O2 SUNDIALS) and builds the three
-# binaries. Stage "runtime" has only the shared libraries they link
-# (deploy/docker/runtime-packages.txt, checked against the binaries by
-# tests/deploy/test_docker_files.py), the binaries and the entrypoint. One image serves
-# both roles: PERCH_ROLE (or the first argument) picks coordinator or worker.
+# Stage "build" is Debian with the compilers; it runs deploy/setup.sh --build-only (the
+# script a lab machine runs, limited to the packages the three binaries need, and the -O2
+# SUNDIALS) and builds the three binaries with ccache in a BuildKit cache mount (a source
+# change recompiles only what changed). Stage "runtime" starts again from the minimal base
+# with only the shared libraries they link (deploy/docker/runtime-packages.txt, checked
+# against the binaries by tests/deploy/test_docker_files.py), no documentation, no apt
+# lists or caches, the stripped binaries and the entrypoint. One image serves both roles:
+# PERCH_ROLE (or the first argument) picks coordinator or worker. The whole image is built
+# and run by tests/deploy/test_docker_image.py.
 
 ARG DEBIAN=debian:bookworm
 
 FROM ${DEBIAN} AS build
+# Parallel compile jobs (the test builds with 2 on a 2-core machine).
+ARG JOBS=2
 WORKDIR /src
 # setup.sh alone first: its layer (packages, SUNDIALS build) is reused until it changes.
 COPY deploy/setup.sh deploy/setup.sh
-RUN deploy/setup.sh && rm -rf /var/lib/apt/lists/* /opt/perch-deps/src
+RUN deploy/setup.sh --build-only && rm -rf /var/lib/apt/lists/* /opt/perch-deps/src
 COPY . .
-RUN rm -rf build build-* \
+RUN --mount=type=cache,target=/root/.ccache \
+    rm -rf build build-* \
  && cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release -DPERCH_DEPS=/opt/perch-deps \
- && cmake --build /build -j"$(nproc)" --target perch perch-coordinator perch-worker \
+      -DPERCH_PYTHON=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache \
+ && cmake --build /build -j"${JOBS}" --target perch perch-coordinator perch-worker \
  && strip /build/bin/perch /build/bin/perch-coordinator /build/bin/perch-worker
 
 FROM ${DEBIAN} AS runtime
 COPY deploy/docker/runtime-packages.txt /tmp/runtime-packages.txt
-RUN apt-get update -qq \
+# dpkg leaves out documentation, man pages and translations (as Debian's -slim images do).
+RUN printf '%s\n' 'path-exclude /usr/share/doc/*' 'path-include /usr/share/doc/*/copyright' \
+      'path-exclude /usr/share/man/*' 'path-exclude /usr/share/info/*' \
+      'path-exclude /usr/share/locale/*' 'path-exclude /usr/share/lintian/*' \
+      >/etc/dpkg/dpkg.cfg.d/perch-slim \
+ && apt-get update -qq \
  && grep -v '^#' /tmp/runtime-packages.txt | xargs \
       env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
- && rm -rf /var/lib/apt/lists/* /tmp/runtime-packages.txt \
+ && apt-get clean \
+ && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /var/cache/debconf/*-old /var/log/* \
+      /tmp/runtime-packages.txt \
  && useradd --system --uid 10001 --home-dir /var/lib/perch --create-home perch
 COPY --from=build /build/bin/perch /build/bin/perch-coordinator /build/bin/perch-worker /usr/local/bin/
 COPY deploy/docker/entrypoint.sh /usr/local/bin/perch-entrypoint

@@ -50,7 +50,7 @@ def dockerfile_builds_then_slims():
         check(base == "debian:bookworm", f"stage {name} is based on {base}, not Debian 12")
     build, runtime = stages[0][2], stages[1][2]
     runs = " ".join(a for i, a in build if i == "RUN")
-    check("deploy/setup.sh" in runs, "build stage does not run deploy/setup.sh")
+    check("deploy/setup.sh --build-only" in runs, "build stage does not run deploy/setup.sh --build-only")
     check(re.search(r"cmake --build .*--target perch perch-coordinator perch-worker", runs), "build stage targets")
     rt_runs = " ".join(a for i, a in runtime if i == "RUN")
     check("-dev" not in rt_runs and "setup.sh" not in rt_runs, "runtime stage installs build packages")
@@ -157,8 +157,11 @@ def setup_script_runs():
     r = subprocess.run([os.path.join(DEPLOY, "setup.sh"), "--no-apt"], capture_output=True, text=True, timeout=600)
     check(r.returncode == 0, f"deploy/setup.sh --no-apt exited {r.returncode}: {r.stderr}")
     text = open(os.path.join(DEPLOY, "setup.sh")).read()
-    pkgs = set(re.search(r"PACKAGES=\((.*?)\)", text, re.S).group(1).split())
-    for p in ("python3-yaml", "systemd", "yamllint", "docker-compose"):
+    pkgs = set(re.search(r"^PACKAGES=\((.*?)\)", text, re.S | re.M).group(1).split())
+    build = set(re.search(r"^BUILD_PACKAGES=\((.*?)\)", text, re.S | re.M).group(1).split())
+    check('"${BUILD_PACKAGES[@]}"' in pkgs, "PACKAGES does not include BUILD_PACKAGES")
+    check("docker.io" not in build and "chromium" not in build, "the image's build stage would install test tools")
+    for p in ("python3-yaml", "systemd", "yamllint", "docker-compose", "docker.io", "debootstrap"):
         check(p in pkgs, f"deploy/setup.sh PACKAGES lacks {p} (the deploy tests use it)")
 
 
