@@ -8,6 +8,8 @@ add_library(perch_envelope STATIC
   envelope/build_envelope.cc
   envelope/envelope.cc
   envelope/envelope_io.cc
+  envelope/large_envelope.cc
+  envelope/stream_file.cc
   envelope/summary.cc
   trials/trials.cc
 )

@@ -63,6 +63,9 @@ add_test(NAME params_cli_test
 add_test(NAME run_outputs_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/run_outputs_cli_test.sh $<TARGET_FILE:perch>
                  ${CMAKE_SOURCE_DIR})
+add_test(NAME large_envelope_cli_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/large_envelope_cli_test.sh $<TARGET_FILE:perch>
+                 ${CMAKE_SOURCE_DIR})
 add_test(NAME completion_cli_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/completion_cli_test.sh $<TARGET_FILE:perch>)
 add_test(NAME adaptive_cli_test

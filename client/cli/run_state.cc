@@ -8,8 +8,10 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string_view>
 
 #include "client/envelope/outputs.h"
+#include "client/envelope/stream_file.h"
 #include "common/util/atomic_file.h"
 
 namespace perch::cli {
@@ -67,20 +69,31 @@ Status WriteRunState(const std::string& out_dir, const RunState& s) {
     i = k + 1;
   }
   j["done_jobs"] = ranges;
-  nlohmann::json cells = nlohmann::json::array();
+  // The cells (up to one row per cell of the sweep) are streamed into the place an empty
+  // array holds in the dump of the rest (keys sorted: "cells" first), in blocks, so a
+  // checkpoint of a 10^6-cell sweep never holds the rows as a JSON document.
+  j["cells"] = nlohmann::json::array();
+  const std::string doc = j.dump() + "\n";
+  const std::string_view head = "{\"cells\":[";
+  if (doc.compare(0, head.size(), head) != 0) return Status::Internal("state.json: layout");
+  envelope::StreamFile file(dir + "/state.json");
+  file.Write(head);
+  std::string block;
+  bool first = true;
   for (size_t c = 0; c < s.done_cells.size(); ++c) {
     const runner::CellAggregate& a = s.done_cells[c];
     if (a.n == 0) continue;
-    nlohmann::json row = {c, a.n};
-    for (uint32_t count : a.counts) row.push_back(count);
-    row.push_back(a.latched);
-    row.push_back(a.sum_peak_force);
-    row.push_back(a.sum_margin);
-    row.push_back(a.sum_latch_time);
-    cells.push_back(row);
+    block += first ? "[" : ",[";
+    first = false;
+    block += std::to_string(c) + "," + std::to_string(a.n);
+    for (uint32_t count : a.counts) block += "," + std::to_string(count);
+    block += "," + std::to_string(a.latched) + "," + std::to_string(a.sum_peak_force) + "," +
+             std::to_string(a.sum_margin) + "," + std::to_string(a.sum_latch_time) + "]";
+    if (block.size() >= (1 << 20)) file.Write(block), block.clear();
   }
-  j["cells"] = cells;
-  return WriteFileAtomically(dir + "/state.json", j.dump() + "\n");
+  file.Write(block);
+  file.Write(std::string_view(doc).substr(head.size()));
+  return file.Commit();
 }
 
 StatusOr<RunState> ReadRunState(const std::string& out_dir) {

@@ -11,9 +11,13 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string_view>
+#include <type_traits>
 
 #include "build_info.h"
 #include "client/envelope/adaptive_envelope.h"
+#include "client/envelope/large_envelope.h"
+#include "client/envelope/stream_file.h"
 #include "common/util/atomic_file.h"
 #include "common/util/fnv.h"
 
@@ -148,27 +152,65 @@ std::string LevelName(double level) {
   return buf;
 }
 
-void CsvRow(std::ostringstream& out, size_t index, const Envelope& env, const CellStats& c) {
+void Append(std::string& out, const std::string& s) { out += s; }
+void Append(std::string& out, const char* s) { out += s; }
+void Append(std::string& out, std::string_view s) { out += s; }
+template <typename Int>
+  requires std::is_integral_v<Int>
+void Append(std::string& out, Int v) {
+  out += std::to_string(v);
+}
+template <typename... T>
+void Cat(std::string& out, const T&... parts) {
+  (Append(out, parts), ...);
+}
+
+// One row of envelope.csv, appended to `out`.
+void CsvRow(std::string& out, size_t index, const Envelope& env, const CellStats& c) {
   const Panel& p = env.panels[static_cast<size_t>(c.panel)];
-  out << (c.adaptive ? c.key : index) << "," << p.configuration << ","
-      << Fmt("%.4f", p.surface_angle) << "," << Fmt("%.4f", p.pitch) << ","
-      << Fmt("%.6f", c.normal_velocity) << "," << Fmt("%.6f", c.tangential_velocity) << "," << c.n
-      << "," << c.k;
-  for (sim::Outcome o : sim::kAllOutcomes) out << "," << c.counts[sim::OutcomeIndex(o)];
-  out << "," << Fmt("%.6f", c.p_hat) << "," << Fmt("%.6f", c.wilson_lo) << ","
-      << Fmt("%.6f", c.wilson_hi) << "," << Fmt("%.6f", c.jeffreys_lo) << ","
-      << Fmt("%.6f", c.jeffreys_hi) << ","
-      << (c.has_failure ? sim::OutcomeName(c.dominant_failure) : "") << ","
-      << (c.uncertain() ? 1 : 0) << "," << Fmt("%.6f", c.mean_peak_rebound_force) << ","
-      << Fmt("%.6f", c.mean_limit_margin) << "," << Fmt("%.7f", c.mean_latch_time);
+  Cat(out, c.adaptive ? static_cast<size_t>(c.key) : index, ",", p.configuration, ",",
+      Fmt("%.4f", p.surface_angle), ",", Fmt("%.4f", p.pitch), ",", Fmt("%.6f", c.normal_velocity),
+      ",", Fmt("%.6f", c.tangential_velocity), ",", c.n, ",", c.k);
+  for (sim::Outcome o : sim::kAllOutcomes) Cat(out, ",", c.counts[sim::OutcomeIndex(o)]);
+  Cat(out, ",", Fmt("%.6f", c.p_hat), ",", Fmt("%.6f", c.wilson_lo), ",", Fmt("%.6f", c.wilson_hi),
+      ",", Fmt("%.6f", c.jeffreys_lo), ",", Fmt("%.6f", c.jeffreys_hi), ",",
+      c.has_failure ? sim::OutcomeName(c.dominant_failure) : std::string_view(), ",",
+      c.uncertain() ? "1" : "0", ",", Fmt("%.6f", c.mean_peak_rebound_force), ",",
+      Fmt("%.6f", c.mean_limit_margin), ",", Fmt("%.7f", c.mean_latch_time));
   if (env.adaptive) {
-    out << "," << c.depth << "," << Fmt("%.6f", c.interval_lo) << "," << Fmt("%.6f", c.interval_hi)
-        << "," << c.looks << "," << c.stop;
+    Cat(out, ",", c.depth, ",", Fmt("%.6f", c.interval_lo), ",", Fmt("%.6f", c.interval_hi), ",",
+        c.looks, ",", c.stop);
     for (size_t l = 0; l < env.levels.size(); ++l) {
-      out << "," << (l < c.verdicts.size() ? c.verdicts[l] : "");
+      Cat(out, ",", l < c.verdicts.size() ? c.verdicts[l] : std::string());
     }
   }
-  out << "\n";
+  out += "\n";
+}
+
+// envelope.csv piece by piece: `sink(text)` gets the header, then rows in blocks of about
+// 1 MB, so a writer never holds more than one block.
+template <typename Sink>
+void EmitEnvelopeCsv(const Envelope& env, Sink&& sink) {
+  std::string out;
+  bool first = true;
+  for (const Column& c : kLeadColumns) Cat(out, first ? "" : ",", c.name), first = false;
+  for (sim::Outcome o : sim::kAllOutcomes) Cat(out, ",", sim::OutcomeName(o));
+  for (const Column& c : kTailColumns) Cat(out, ",", c.name);
+  if (env.adaptive) {
+    for (const Column& c : kAdaptiveColumns) Cat(out, ",", c.name);
+    for (double level : env.levels) Cat(out, ",", LevelName(level));
+  }
+  out += "\n";
+  constexpr size_t kBlock = 1 << 20;
+  auto rows = [&](const std::vector<CellStats>& cells, size_t first_index) {
+    for (size_t i = 0; i < cells.size(); ++i) {
+      CsvRow(out, first_index + i, env, cells[i]);
+      if (out.size() >= kBlock) sink(std::string_view(out)), out.clear();
+    }
+  };
+  rows(env.cells, 0);
+  rows(env.refined, env.cells.size());
+  sink(std::string_view(out));
 }
 
 nlohmann::ordered_json AdaptiveJson(const Envelope& env) {
@@ -185,26 +227,16 @@ nlohmann::ordered_json AdaptiveJson(const Envelope& env) {
 }  // namespace
 
 std::string EnvelopeCsvText(const Envelope& env) {
-  std::ostringstream out;
-  bool first = true;
-  for (const Column& c : kLeadColumns) out << (first ? "" : ",") << c.name, first = false;
-  for (sim::Outcome o : sim::kAllOutcomes) out << "," << sim::OutcomeName(o);
-  for (const Column& c : kTailColumns) out << "," << c.name;
-  if (env.adaptive) {
-    for (const Column& c : kAdaptiveColumns) out << "," << c.name;
-    for (double level : env.levels) out << "," << LevelName(level);
-  }
-  out << "\n";
-  for (size_t i = 0; i < env.cells.size(); ++i) CsvRow(out, i, env, env.cells[i]);
-  for (size_t i = 0; i < env.refined.size(); ++i) {
-    CsvRow(out, env.cells.size() + i, env, env.refined[i]);
-  }
-  return out.str();
+  std::string text;
+  EmitEnvelopeCsv(env, [&](std::string_view block) { text += block; });
+  return text;
 }
 
 Status WriteEnvelopeCsv(const Envelope& env, const Provenance& prov, const std::string& path) {
   (void)prov;  // provenance is in the sidecar (WriteEnvelopeCsvMetadata) and envelope.json
-  return WriteFile(path, EnvelopeCsvText(env));
+  StreamFile file(path);
+  EmitEnvelopeCsv(env, [&](std::string_view block) { file.Write(block); });
+  return file.Commit();
 }
 
 Status WriteEnvelopeCsvMetadata(const Provenance& prov, const std::string& csv_name,
@@ -299,10 +331,48 @@ nlohmann::ordered_json CellJson(const CellStats& c) {
        {"mean_latch_time_s", Num(c.mean_latch_time)}});
 }
 
+namespace {
+
+// A cell of envelope.json's "cells" (and the adaptive section's "refined").
+nlohmann::ordered_json CellEntryJson(const CellStats& c) {
+  nlohmann::ordered_json cell = CellJson(c);
+  if (c.adaptive) {
+    cell["cell"] = c.key;
+    cell["depth"] = c.depth;
+    cell["interval"] = {Num(c.interval_lo), Num(c.interval_hi)};
+    cell["looks"] = c.looks;
+    cell["stop"] = c.stop;
+    cell["verdicts"] = c.verdicts;
+  }
+  return cell;
+}
+
+// A large envelope's per-panel summary (its cells are in envelope.csv).
+nlohmann::ordered_json PanelSummaryJson(const Envelope& env, size_t panel) {
+  uint64_t cells = 0, trajectories = 0, successes = 0, success_cells = 0, uncertain = 0;
+  uint64_t not_run = 0;
+  for (const CellStats& c : env.cells) {
+    if (static_cast<size_t>(c.panel) != panel) continue;
+    ++cells;
+    trajectories += c.n;
+    successes += c.k;
+    if (c.n == 0) ++not_run;
+    if (c.n > 0 && c.p_hat >= 0.5) ++success_cells;
+    if (c.uncertain()) ++uncertain;
+  }
+  return {{"panel", panel},          {"cells", cells},
+          {"trajectories", trajectories}, {"successes", successes},
+          {"success_cells", success_cells}, {"uncertain_cells", uncertain},
+          {"cells_not_run", not_run}};
+}
+
+}  // namespace
+
 Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
                          const perch::v1::SweepSpec& resolved, const std::string& path) {
+  const bool summary = IsLargeEnvelope(env);
   nlohmann::ordered_json j;
-  j["format"] = "perch.envelope.v1";
+  j["format"] = summary ? kEnvelopeSummaryFormat : kEnvelopeJsonFormat;
   j["provenance"] = {{"sweep_name", prov.sweep_name},
                      {"perch_version", prov.perch_version},
                      {"git_commit", prov.git_commit},
@@ -321,28 +391,47 @@ Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
   j["sweep"] = nlohmann::ordered_json::parse(spec_json);
   j["panels"] = nlohmann::ordered_json::array();
   for (const Panel& p : env.panels) j["panels"].push_back(PanelJson(p));
-  auto cell_json = [&](const CellStats& c) {
-    nlohmann::ordered_json cell = CellJson(c);
-    if (c.adaptive) {
-      cell["cell"] = c.key;
-      cell["depth"] = c.depth;
-      cell["interval"] = {Num(c.interval_lo), Num(c.interval_hi)};
-      cell["looks"] = c.looks;
-      cell["stop"] = c.stop;
-      cell["verdicts"] = c.verdicts;
+  if (summary) {
+    // A large uniform envelope: the per-cell data is envelope.csv (its rows in cell order).
+    j["cells_file"] = {{"path", "envelope.csv"},
+                       {"format", kEnvelopeCsvFormat},
+                       {"rows", env.cells.size()}};
+    j["panel_summaries"] = nlohmann::ordered_json::array();
+    for (size_t p = 0; p < env.panels.size(); ++p) {
+      j["panel_summaries"].push_back(PanelSummaryJson(env, p));
     }
-    return cell;
-  };
+    return WriteFileAtomically(path, j.dump(1) + "\n");
+  }
+  // "cells" is streamed one cell at a time into the place an empty array holds in the
+  // dump of everything else: the same bytes as dumping the whole document at once.
   j["cells"] = nlohmann::ordered_json::array();
-  for (const CellStats& c : env.cells) j["cells"].push_back(cell_json(c));
   if (env.adaptive) {
     nlohmann::ordered_json a = AdaptiveJson(env);
     a["refined"] = nlohmann::ordered_json::array();
-    for (const CellStats& c : env.refined) a["refined"].push_back(cell_json(c));
+    for (const CellStats& c : env.refined) a["refined"].push_back(CellEntryJson(c));
     a["boundaries"] = BoundaryJson(env);
     j["adaptive"] = std::move(a);
   }
-  return WriteFile(path, j.dump(1) + "\n");
+  const std::string doc = j.dump(1) + "\n";
+  const std::string_view hole = "\n \"cells\": []";
+  const size_t at = doc.find(hole);
+  if (at == std::string::npos) return Status::Internal("envelope.json: no cells array");
+  StreamFile file(path);
+  file.Write(std::string_view(doc).substr(0, at + hole.size() - 1));
+  std::string block;
+  for (size_t i = 0; i < env.cells.size(); ++i) {
+    std::string cell = CellEntryJson(env.cells[i]).dump(1);
+    block += i ? ",\n  " : "\n  ";
+    for (char ch : cell) {
+      block += ch;
+      if (ch == '\n') block += "  ";
+    }
+    if (block.size() >= (1 << 20)) file.Write(block), block.clear();
+  }
+  if (!env.cells.empty()) block += "\n ";
+  file.Write(block);
+  file.Write(std::string_view(doc).substr(at + hole.size() - 1));
+  return file.Commit();
 }
 
 namespace {
@@ -381,8 +470,11 @@ StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov,
   } catch (const nlohmann::json::exception& e) {
     return Status::Corruption(path + ": not valid JSON: " + e.what());
   }
-  if (j.value("format", "") != "perch.envelope.v1") {
-    return Status::Corruption(path + ": not a perch envelope (format perch.envelope.v1)");
+  const std::string format = j.value("format", "");
+  const bool summary = format == kEnvelopeSummaryFormat;
+  if (format != kEnvelopeJsonFormat && !summary) {
+    return Status::Corruption(path + ": not a perch envelope (format " + kEnvelopeJsonFormat +
+                              " or " + kEnvelopeSummaryFormat + ")");
   }
   try {
     Envelope env;
@@ -430,6 +522,14 @@ StatusOr<Envelope> ReadEnvelopeJson(const std::string& path, Provenance* prov,
       panel.tangential_velocities = p.at("tangential_velocities").get<std::vector<double>>();
       panel.cells.assign(panel.normal_velocities.size() * panel.tangential_velocities.size(), -1);
       env.panels.push_back(std::move(panel));
+    }
+    if (summary) {  // a large envelope: its cells are the rows of envelope.csv beside it
+      const auto& file = j.at("cells_file");
+      const size_t slash = path.rfind('/');
+      const std::string dir = slash == std::string::npos ? "" : path.substr(0, slash + 1);
+      PERCH_RETURN_IF_ERROR(ReadEnvelopeCsvCells(dir + file.at("path").get<std::string>(),
+                                                 file.at("rows").get<size_t>(), &env));
+      return env;
     }
     for (const auto& c : j.at("cells")) {
       CellStats s = ReadCellJson(c);

@@ -15,6 +15,8 @@
 //   +--------------------------------------------------------------+
 #include "client/plot/envelope_plot.h"
 
+#include "client/envelope/large_envelope.h"
+
 #include <cairo-svg.h>
 #include <cairo.h>
 
@@ -436,6 +438,82 @@ void DrawBaseBoundary(cairo_t* cr, const Envelope& base, const Panel& bp, const 
   cairo_new_path(cr);
 }
 
+// ---- Surfaces -----------------------------------------------------------------------------
+struct SurfaceDeleter {
+  void operator()(cairo_surface_t* s) const { cairo_surface_destroy(s); }
+};
+struct ContextDeleter {
+  void operator()(cairo_t* cr) const { cairo_destroy(cr); }
+};
+using SurfacePtr = std::unique_ptr<cairo_surface_t, SurfaceDeleter>;
+using ContextPtr = std::unique_ptr<cairo_t, ContextDeleter>;
+
+/// A large envelope's cells (envelope::IsLargeEnvelope) as one raster image over the plot
+/// area instead of a rectangle per cell: each pixel takes the colour of the cell under its
+/// centre (dominant outcome shaded by certainty, as the vector cells), uncertain-boundary
+/// cells darkened toward ink, cells not run light grey. The image has at least one pixel
+/// per cell and at least two per unit of the plot area (at most 4096 a side), so an SVG
+/// holds one embedded PNG per panel whatever the number of cells.
+void DrawCellsRaster(cairo_t* cr, const Envelope& env, const Panel& panel, const PanelGeometry& g) {
+  const size_t nvn = panel.normal_velocities.size(), nvt = panel.tangential_velocities.size();
+  const double x0 = g.X(g.vn_edges.front()), x1 = g.X(g.vn_edges.back());
+  const double y0 = g.Y(g.vt_edges.back()), y1 = g.Y(g.vt_edges.front());  // top, bottom
+  if (!Finite(x0, x1, y0, y1) || !(x1 > x0) || !(y1 > y0)) return;
+  const int w = static_cast<int>(std::min<double>(4096, std::max<double>(nvn, std::ceil(2 * (x1 - x0)))));
+  const int h = static_cast<int>(std::min<double>(4096, std::max<double>(nvt, std::ceil(2 * (y1 - y0)))));
+  SurfacePtr image(cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h));
+  if (cairo_surface_status(image.get()) != CAIRO_STATUS_SUCCESS) return;
+  cairo_surface_flush(image.get());
+  unsigned char* data = cairo_image_surface_get_data(image.get());
+  const int stride = cairo_image_surface_get_stride(image.get());
+  // The cell index of every pixel column / row (edges ascending; rows from the top).
+  auto index_of = [](const std::vector<double>& edges, double v) {
+    const auto it = std::upper_bound(edges.begin(), edges.end(), v);
+    const ptrdiff_t i = (it - edges.begin()) - 1;
+    return static_cast<size_t>(std::clamp<ptrdiff_t>(i, 0, static_cast<ptrdiff_t>(edges.size()) - 2));
+  };
+  std::vector<size_t> col(static_cast<size_t>(w)), row(static_cast<size_t>(h));
+  const double vn_lo = g.vn_edges.front(), vn_hi = g.vn_edges.back();
+  const double vt_lo = g.vt_edges.front(), vt_hi = g.vt_edges.back();
+  for (int x = 0; x < w; ++x) col[x] = index_of(g.vn_edges, vn_lo + (vn_hi - vn_lo) * (x + 0.5) / w);
+  for (int y = 0; y < h; ++y) row[y] = index_of(g.vt_edges, vt_hi - (vt_hi - vt_lo) * (y + 0.5) / h);
+  auto pixel = [](Rgb c) {
+    auto byte = [](double v) { return static_cast<uint32_t>(std::lround(std::clamp(v, 0.0, 1.0) * 255)); };
+    return (byte(c.r) << 16) | (byte(c.g) << 8) | byte(c.b);
+  };
+  const uint32_t not_run = pixel({0.88, 0.88, 0.88});
+  for (int y = 0; y < h; ++y) {
+    auto* out = reinterpret_cast<uint32_t*>(data + static_cast<size_t>(y) * stride);
+    for (int x = 0; x < w; ++x) {
+      const int idx = panel.cell_at(static_cast<int>(row[y]), static_cast<int>(col[x]));
+      if (idx < 0 || static_cast<size_t>(idx) >= env.cells.size()) {
+        out[x] = pixel(kWhite);
+        continue;
+      }
+      const CellStats& c = env.cells[static_cast<size_t>(idx)];
+      if (c.n == 0) {
+        out[x] = not_run;
+        continue;
+      }
+      Rgb colour = Shade(OutcomeColour(c.dominant()), ShadeStrength(c.p_hat));
+      if (c.uncertain()) {
+        colour = {0.45 * colour.r + 0.55 * kInk.r, 0.45 * colour.g + 0.55 * kInk.g,
+                  0.45 * colour.b + 0.55 * kInk.b};
+      }
+      out[x] = pixel(colour);
+    }
+  }
+  cairo_surface_mark_dirty(image.get());
+  cairo_save(cr);
+  cairo_translate(cr, x0, y0);
+  cairo_scale(cr, (x1 - x0) / w, (y1 - y0) / h);
+  cairo_set_source_surface(cr, image.get(), 0, 0);
+  cairo_pattern_set_filter(cairo_get_source(cr), CAIRO_FILTER_NEAREST);
+  cairo_rectangle(cr, 0, 0, w, h);
+  cairo_fill(cr);
+  cairo_restore(cr);
+}
+
 void DrawPanel(cairo_t* cr, const Envelope& env, const PlotOptions& options, int p) {
   const Panel& panel = env.panels[static_cast<size_t>(p)];
   const PanelGeometry g = ComputePanelGeometry(env, options, p);
@@ -454,7 +532,10 @@ void DrawPanel(cairo_t* cr, const Envelope& env, const PlotOptions& options, int
 
   // Cells.
   const size_t nvn = panel.normal_velocities.size(), nvt = panel.tangential_velocities.size();
-  if (nvn > 0 && nvt > 0 && panel.cells.size() == nvn * nvt) {
+  const bool cells_ok = nvn > 0 && nvt > 0 && panel.cells.size() == nvn * nvt;
+  if (cells_ok && envelope::IsLargeEnvelope(env)) {
+    DrawCellsRaster(cr, env, panel, g);
+  } else if (cells_ok) {
     for (size_t j = 0; j < nvt; ++j) {
       for (size_t i = 0; i < nvn; ++i) {
         const int idx = panel.cell_at(static_cast<int>(j), static_cast<int>(i));
@@ -710,14 +791,6 @@ void DrawFigure(cairo_t* cr, const Envelope& env, const PlotOptions& options) {
 }
 
 // ---- Surfaces -----------------------------------------------------------------------------
-struct SurfaceDeleter {
-  void operator()(cairo_surface_t* s) const { cairo_surface_destroy(s); }
-};
-struct ContextDeleter {
-  void operator()(cairo_t* cr) const { cairo_destroy(cr); }
-};
-using SurfacePtr = std::unique_ptr<cairo_surface_t, SurfaceDeleter>;
-using ContextPtr = std::unique_ptr<cairo_t, ContextDeleter>;
 
 Status CairoError(const std::string& path, const char* what, cairo_status_t st) {
   return Status::IoError(path + ": " + what + ": " + cairo_status_to_string(st));

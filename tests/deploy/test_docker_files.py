@@ -157,8 +157,8 @@ def setup_script_runs():
     r = subprocess.run([os.path.join(DEPLOY, "setup.sh"), "--no-apt"], capture_output=True, text=True, timeout=600)
     check(r.returncode == 0, f"deploy/setup.sh --no-apt exited {r.returncode}: {r.stderr}")
     text = open(os.path.join(DEPLOY, "setup.sh")).read()
-    pkgs = set(re.search(r"^PACKAGES=\((.*?)\)", text, re.S | re.M).group(1).split())
-    build = set(re.search(r"^BUILD_PACKAGES=\((.*?)\)", text, re.S | re.M).group(1).split())
+    pkgs = set(re.search(r"^PACKAGES=\((.*?)\n\)", text, re.S | re.M).group(1).split())
+    build = set(re.search(r"^BUILD_PACKAGES=\((.*?)\n\)", text, re.S | re.M).group(1).split())
     check('"${BUILD_PACKAGES[@]}"' in pkgs, "PACKAGES does not include BUILD_PACKAGES")
     check("docker.io" not in build and "chromium" not in build, "the image's build stage would install test tools")
     for p in ("python3-yaml", "systemd", "yamllint", "docker-compose", "docker.io", "debootstrap"):
