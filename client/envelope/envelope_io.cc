@@ -156,10 +156,8 @@ void Append(std::string& out, const std::string& s) { out += s; }
 void Append(std::string& out, const char* s) { out += s; }
 void Append(std::string& out, std::string_view s) { out += s; }
 template <typename Int>
-  requires std::is_integral_v<Int>
-void Append(std::string& out, Int v) {
-  out += std::to_string(v);
-}
+requires std::is_integral_v<Int>
+void Append(std::string& out, Int v) { out += std::to_string(v); }
 template <typename... T>
 void Cat(std::string& out, const T&... parts) {
   (Append(out, parts), ...);
@@ -360,9 +358,12 @@ nlohmann::ordered_json PanelSummaryJson(const Envelope& env, size_t panel) {
     if (c.n > 0 && c.p_hat >= 0.5) ++success_cells;
     if (c.uncertain()) ++uncertain;
   }
-  return {{"panel", panel},          {"cells", cells},
-          {"trajectories", trajectories}, {"successes", successes},
-          {"success_cells", success_cells}, {"uncertain_cells", uncertain},
+  return {{"panel", panel},
+          {"cells", cells},
+          {"trajectories", trajectories},
+          {"successes", successes},
+          {"success_cells", success_cells},
+          {"uncertain_cells", uncertain},
           {"cells_not_run", not_run}};
 }
 
@@ -393,9 +394,8 @@ Status WriteEnvelopeJson(const Envelope& env, const Provenance& prov,
   for (const Panel& p : env.panels) j["panels"].push_back(PanelJson(p));
   if (summary) {
     // A large uniform envelope: the per-cell data is envelope.csv (its rows in cell order).
-    j["cells_file"] = {{"path", "envelope.csv"},
-                       {"format", kEnvelopeCsvFormat},
-                       {"rows", env.cells.size()}};
+    j["cells_file"] = {
+        {"path", "envelope.csv"}, {"format", kEnvelopeCsvFormat}, {"rows", env.cells.size()}};
     j["panel_summaries"] = nlohmann::ordered_json::array();
     for (size_t p = 0; p < env.panels.size(); ++p) {
       j["panel_summaries"].push_back(PanelSummaryJson(env, p));

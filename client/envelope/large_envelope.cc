@@ -58,8 +58,9 @@ bool ParseUint(std::string_view s, uint32_t* v) {
 Status ReadEnvelopeCsvCells(const std::string& path, size_t rows, Envelope* env) {
   std::ifstream in(path);
   if (!in) {
-    return Status::NotFound(path + ": cannot open (a large envelope's cells are in envelope.csv "
-                                   "beside its envelope.json)");
+    return Status::NotFound(path +
+                            ": cannot open (a large envelope's cells are in envelope.csv "
+                            "beside its envelope.json)");
   }
   // Columns: cell, configuration, surface, pitch, v_n, v_t, n, k, outcome counts, p_hat,
   // wilson lo/hi, jeffreys lo/hi, dominant_failure, uncertain, the three means.
@@ -107,8 +108,8 @@ Status ReadEnvelopeCsvCells(const std::string& path, size_t rows, Envelope* env)
     if (!ok) {
       return Status::Corruption(where + "not cell " + std::to_string(row) + " of panel '" +
                                 p.configuration + "' (v_n " + std::to_string(s.normal_velocity) +
-                                ", v_t " + std::to_string(s.tangential_velocity) +
-                                ") with " + std::to_string(kFields) + " fields");
+                                ", v_t " + std::to_string(s.tangential_velocity) + ") with " +
+                                std::to_string(kFields) + " fields");
     }
     ComputeStats(&s);
     p.cells[in_panel] = static_cast<int>(row);

@@ -15,8 +15,6 @@
 //   +--------------------------------------------------------------+
 #include "client/plot/envelope_plot.h"
 
-#include "client/envelope/large_envelope.h"
-
 #include <cairo-svg.h>
 #include <cairo.h>
 
@@ -28,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "client/envelope/large_envelope.h"
 #include "client/plot/label_placement.h"
 #include "common/util/atomic_file.h"
 
@@ -459,8 +458,10 @@ void DrawCellsRaster(cairo_t* cr, const Envelope& env, const Panel& panel, const
   const double x0 = g.X(g.vn_edges.front()), x1 = g.X(g.vn_edges.back());
   const double y0 = g.Y(g.vt_edges.back()), y1 = g.Y(g.vt_edges.front());  // top, bottom
   if (!Finite(x0, x1, y0, y1) || !(x1 > x0) || !(y1 > y0)) return;
-  const int w = static_cast<int>(std::min<double>(4096, std::max<double>(nvn, std::ceil(2 * (x1 - x0)))));
-  const int h = static_cast<int>(std::min<double>(4096, std::max<double>(nvt, std::ceil(2 * (y1 - y0)))));
+  const int w =
+      static_cast<int>(std::min<double>(4096, std::max<double>(nvn, std::ceil(2 * (x1 - x0)))));
+  const int h =
+      static_cast<int>(std::min<double>(4096, std::max<double>(nvt, std::ceil(2 * (y1 - y0)))));
   SurfacePtr image(cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h));
   if (cairo_surface_status(image.get()) != CAIRO_STATUS_SUCCESS) return;
   cairo_surface_flush(image.get());
@@ -470,15 +471,20 @@ void DrawCellsRaster(cairo_t* cr, const Envelope& env, const Panel& panel, const
   auto index_of = [](const std::vector<double>& edges, double v) {
     const auto it = std::upper_bound(edges.begin(), edges.end(), v);
     const ptrdiff_t i = (it - edges.begin()) - 1;
-    return static_cast<size_t>(std::clamp<ptrdiff_t>(i, 0, static_cast<ptrdiff_t>(edges.size()) - 2));
+    return static_cast<size_t>(
+        std::clamp<ptrdiff_t>(i, 0, static_cast<ptrdiff_t>(edges.size()) - 2));
   };
   std::vector<size_t> col(static_cast<size_t>(w)), row(static_cast<size_t>(h));
   const double vn_lo = g.vn_edges.front(), vn_hi = g.vn_edges.back();
   const double vt_lo = g.vt_edges.front(), vt_hi = g.vt_edges.back();
-  for (int x = 0; x < w; ++x) col[x] = index_of(g.vn_edges, vn_lo + (vn_hi - vn_lo) * (x + 0.5) / w);
-  for (int y = 0; y < h; ++y) row[y] = index_of(g.vt_edges, vt_hi - (vt_hi - vt_lo) * (y + 0.5) / h);
+  for (int x = 0; x < w; ++x)
+    col[x] = index_of(g.vn_edges, vn_lo + (vn_hi - vn_lo) * (x + 0.5) / w);
+  for (int y = 0; y < h; ++y)
+    row[y] = index_of(g.vt_edges, vt_hi - (vt_hi - vt_lo) * (y + 0.5) / h);
   auto pixel = [](Rgb c) {
-    auto byte = [](double v) { return static_cast<uint32_t>(std::lround(std::clamp(v, 0.0, 1.0) * 255)); };
+    auto byte = [](double v) {
+      return static_cast<uint32_t>(std::lround(std::clamp(v, 0.0, 1.0) * 255));
+    };
     return (byte(c.r) << 16) | (byte(c.g) << 8) | byte(c.b);
   };
   const uint32_t not_run = pixel({0.88, 0.88, 0.88});

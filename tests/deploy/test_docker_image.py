@@ -23,9 +23,9 @@ import sqlite3
 import subprocess
 import time
 
+from deploylib import SRC, harness  # first: puts tests/service (harness) on the path
 import dockerlib
 from dockerlib import docker
-from deploylib import SRC, harness
 from harness import check, identical, cells_exact
 
 TAG = os.environ.get("PERCH_DOCKER_TAG", "perch:test")
