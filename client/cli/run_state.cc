@@ -8,8 +8,10 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string_view>
 
 #include "client/envelope/outputs.h"
+#include "client/envelope/stream_file.h"
 #include "common/util/atomic_file.h"
 
 namespace perch::cli {
@@ -70,19 +72,9 @@ Status WriteRunState(const std::string& out_dir, const RunState& s) {
     i = k + 1;
   }
   j["done_jobs"] = ranges;
-  nlohmann::json cells = nlohmann::json::array();
-  for (size_t c = 0; c < s.done_cells.size(); ++c) {
-    const runner::CellAggregate& a = s.done_cells[c];
-    if (a.n == 0) continue;
-    nlohmann::json row = {c, a.n};
-    for (uint32_t count : a.counts) row.push_back(count);
-    row.push_back(a.latched);
-    row.push_back(a.sum_peak_force);
-    row.push_back(a.sum_margin);
-    row.push_back(a.sum_latch_time);
-    cells.push_back(row);
-  }
-  j["cells"] = cells;
+  // The cells (up to one row per cell of the sweep) are streamed into the place an empty
+  // array holds in the dump of the rest (keys sorted: "cells" first), in blocks, so a
+  // checkpoint of a 10^6-cell sweep never holds the rows as a JSON document.
   if (!s.adaptive_rounds.empty()) {
     // Per round, per request: [point, sample_begin, sample_end, then the aggregate as in
     // "cells" from n on].
@@ -104,7 +96,31 @@ Status WriteRunState(const std::string& out_dir, const RunState& s) {
     }
     j["adaptive_rounds"] = rounds;
   }
-  return WriteFileAtomically(dir + "/state.json", j.dump() + "\n");
+  j["cells"] = nlohmann::json::array();
+  const std::string doc = j.dump() + "\n";
+  // Keys are sorted: "cells" comes first, or after "adaptive_rounds" (numbers only, so the
+  // text below cannot occur inside it, nor inside an escaped string).
+  const std::string_view head = "\"cells\":[";
+  const size_t cells_at = doc.find(head);
+  if (cells_at == std::string::npos) return Status::Internal("state.json: layout");
+  envelope::StreamFile file(dir + "/state.json");
+  file.Write(std::string_view(doc).substr(0, cells_at + head.size()));
+  std::string block;
+  bool first = true;
+  for (size_t c = 0; c < s.done_cells.size(); ++c) {
+    const runner::CellAggregate& a = s.done_cells[c];
+    if (a.n == 0) continue;
+    block += first ? "[" : ",[";
+    first = false;
+    block += std::to_string(c) + "," + std::to_string(a.n);
+    for (uint32_t count : a.counts) block += "," + std::to_string(count);
+    block += "," + std::to_string(a.latched) + "," + std::to_string(a.sum_peak_force) + "," +
+             std::to_string(a.sum_margin) + "," + std::to_string(a.sum_latch_time) + "]";
+    if (block.size() >= (1 << 20)) file.Write(block), block.clear();
+  }
+  file.Write(block);
+  file.Write(std::string_view(doc).substr(cells_at + head.size()));
+  return file.Commit();
 }
 
 StatusOr<RunState> ReadRunState(const std::string& out_dir) {
