@@ -196,6 +196,42 @@ int LinearCombination(int nvec, sunrealtype* c, N_Vector* X, N_Vector z) {
   return 0;
 }
 
+// The same with 4-element AVX lanes (two per vector instead of four SSE2 pairs), chosen at
+// run time when the CPU has AVX: each lane performs the same IEEE multiply and add in the
+// same order (fp-contract is off for this file, and the target adds no FMA), so the bits
+// are those of LinearCombination() above; half the instructions on the hottest vector
+// operation (every stage, solution, error estimate and dense-output evaluation).
+typedef double Quad __attribute__((vector_size(32)));
+__attribute__((target("avx"))) int LinearCombinationAvx(int nvec, sunrealtype* c, N_Vector* X,
+                                                        N_Vector z) {
+  static_assert(kP == 8);
+  const double* x0 = D(X[0]);
+  const double c0s = c[0];
+  const Quad c0 = Quad{c0s, c0s, c0s, c0s};
+  Quad l0, l1;
+  std::memcpy(&l0, x0, sizeof l0);
+  std::memcpy(&l1, x0 + 4, sizeof l1);
+  Quad a0 = c0 * l0, a1 = c0 * l1;
+  for (int j = 1; j < nvec; ++j) {
+    const double cjs = c[j];
+    const Quad cj = Quad{cjs, cjs, cjs, cjs};
+    if (X[j] == z) {  // the partial sum, as in LinearCombination()
+      a0 += cj * a0;
+      a1 += cj * a1;
+      continue;
+    }
+    const double* xj = D(X[j]);
+    std::memcpy(&l0, xj, sizeof l0);
+    std::memcpy(&l1, xj + 4, sizeof l1);
+    a0 += cj * l0;
+    a1 += cj * l1;
+  }
+  double* zd = D(z);
+  std::memcpy(zd, &a0, sizeof a0);
+  std::memcpy(zd + 4, &a1, sizeof a1);
+  return 0;
+}
+
 // Z_j = a_j x + Y_j (the fallback's N_VLinearSum(a_j, x, 1, Y_j, Z_j): every case of it
 // with b = 1 rounds as a_j x + y).
 int ScaleAddMulti(int nvec, sunrealtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
@@ -254,7 +290,8 @@ N_Vector NewFixedVector(SUNContext ctx) {
   ops->nvmaxnormlocal = MaxNorm;
   ops->nvmin = Min;
   ops->nvminlocal = Min;
-  ops->nvlinearcombination = LinearCombination;
+  ops->nvlinearcombination =
+      __builtin_cpu_supports("avx") ? LinearCombinationAvx : LinearCombination;
   ops->nvscaleaddmulti = ScaleAddMulti;
   ops->nvscalevectorarray = ScaleVectorArray;
   return WithStorage(v);
