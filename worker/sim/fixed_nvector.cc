@@ -1,5 +1,7 @@
 #include "worker/sim/fixed_nvector.h"
 
+#include <immintrin.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -201,17 +203,21 @@ int LinearCombination(int nvec, sunrealtype* c, N_Vector* X, N_Vector z) {
 // same order (fp-contract is off for this file, and the target adds no FMA), so the bits
 // are those of LinearCombination() above; half the instructions on the hottest vector
 // operation (every stage, solution, error estimate and dense-output evaluation).
+// Each 4-element lane is loaded as two 16-byte halves: the right-hand side stores its
+// output in 16-byte pairs, and a 32-byte load of two 16-byte stores still in the store
+// buffer cannot be forwarded (it waits for both to reach the cache).
 typedef double Quad __attribute__((vector_size(32)));
+__attribute__((target("avx"))) inline Quad LoadQuad(const double* p) {
+  return Quad(
+      _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p)), _mm_loadu_pd(p + 2), 1));
+}
 __attribute__((target("avx"))) int LinearCombinationAvx(int nvec, sunrealtype* c, N_Vector* X,
                                                         N_Vector z) {
   static_assert(kP == 8);
   const double* x0 = D(X[0]);
   const double c0s = c[0];
   const Quad c0 = Quad{c0s, c0s, c0s, c0s};
-  Quad l0, l1;
-  std::memcpy(&l0, x0, sizeof l0);
-  std::memcpy(&l1, x0 + 4, sizeof l1);
-  Quad a0 = c0 * l0, a1 = c0 * l1;
+  Quad a0 = c0 * LoadQuad(x0), a1 = c0 * LoadQuad(x0 + 4);
   for (int j = 1; j < nvec; ++j) {
     const double cjs = c[j];
     const Quad cj = Quad{cjs, cjs, cjs, cjs};
@@ -221,10 +227,8 @@ __attribute__((target("avx"))) int LinearCombinationAvx(int nvec, sunrealtype* c
       continue;
     }
     const double* xj = D(X[j]);
-    std::memcpy(&l0, xj, sizeof l0);
-    std::memcpy(&l1, xj + 4, sizeof l1);
-    a0 += cj * l0;
-    a1 += cj * l1;
+    a0 += cj * LoadQuad(xj);
+    a1 += cj * LoadQuad(xj + 4);
   }
   double* zd = D(z);
   std::memcpy(zd, &a0, sizeof a0);
