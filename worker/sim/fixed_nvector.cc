@@ -271,7 +271,7 @@ N_Vector Clone(N_Vector w) { return WithStorage(N_VCloneEmpty_Serial(w)); }
 
 }  // namespace
 
-N_Vector NewFixedVector(SUNContext ctx) {
+N_Vector NewFixedVector(SUNContext ctx, bool avx) {
   N_Vector v = N_VNewEmpty_Serial(kN, ctx);
   if (v == nullptr) return nullptr;
   N_Vector_Ops ops = v->ops;
@@ -295,7 +295,7 @@ N_Vector NewFixedVector(SUNContext ctx) {
   ops->nvmin = Min;
   ops->nvminlocal = Min;
   ops->nvlinearcombination =
-      __builtin_cpu_supports("avx") ? LinearCombinationAvx : LinearCombination;
+      avx && __builtin_cpu_supports("avx") ? LinearCombinationAvx : LinearCombination;
   ops->nvscaleaddmulti = ScaleAddMulti;
   ops->nvscalevectorarray = ScaleVectorArray;
   return WithStorage(v);

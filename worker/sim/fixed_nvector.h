@@ -36,8 +36,9 @@ inline constexpr int kFixedVectorLength = 7;
 inline constexpr int kFixedVectorStorage = 8;
 
 /// A new vector of kFixedVectorLength elements (zero), or nullptr if allocation fails.
-/// Destroy with N_VDestroy().
-N_Vector NewFixedVector(SUNContext ctx);
+/// Destroy with N_VDestroy(). `avx`: use the AVX linear combination when the CPU has AVX
+/// (the same bits as the SSE2 one; false only to test the SSE2 one on such a CPU).
+N_Vector NewFixedVector(SUNContext ctx, bool avx = true);
 
 /// The element array of a vector made by NewFixedVector() (or a clone of it), without the
 /// call through the operations table N_VGetArrayPointer() makes.

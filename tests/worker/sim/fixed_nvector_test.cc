@@ -27,7 +27,7 @@ class FixedNVectorTest : public ::testing::Test {
   // A fixed vector and a serial vector holding the same random values (with a zero, a
   // negative zero and values of both signs among them).
   void Pair(N_Vector* fixed, N_Vector* serial) {
-    *fixed = NewFixedVector(ctx_);
+    *fixed = NewFixedVector(ctx_, avx_);
     *serial = N_VNew_Serial(kN, ctx_);
     ASSERT_NE(*fixed, nullptr);
     ASSERT_NE(*serial, nullptr);
@@ -40,6 +40,7 @@ class FixedNVectorTest : public ::testing::Test {
       FixedData(f)[i] = NV_DATA_S(s)[i] = x;
     }
   }
+  bool avx_ = true;  // NewFixedVector's AVX linear combination (where the CPU has it)
   static void ExpectSameBits(N_Vector fixed, N_Vector serial, const char* what) {
     EXPECT_EQ(std::memcmp(FixedData(fixed), NV_DATA_S(serial), kN * sizeof(double)), 0) << what;
   }
@@ -112,25 +113,30 @@ TEST_F(FixedNVectorTest, ElementwiseOperationsAndNormsMatchSerial) {
 
 TEST_F(FixedNVectorTest, FusedOperationsMatchTheSerialFallback) {
   // As ERKStep uses them: up to 8 terms, coefficients including 0 and +-1, and z among
-  // the terms (X[0] and later ones).
+  // the terms (X[0] and later ones). The linear combination both with AVX (where the CPU
+  // has it, as the simulator runs it) and with SSE2 pairs.
   for (int nvec = 1; nvec <= 8; ++nvec) {
-    for (int alias = -1; alias < nvec; ++alias) {
-      std::vector<N_Vector> fX(nvec), sX(nvec);
-      std::vector<double> c(nvec);
-      for (int j = 0; j < nvec; ++j) {
-        Pair(&fX[j], &sX[j]);
-        c[j] = kCoefficients[(j * 5 + nvec) % 6];
+    for (bool avx : {true, false}) {
+      avx_ = avx;
+      for (int alias = -1; alias < nvec; ++alias) {
+        std::vector<N_Vector> fX(nvec), sX(nvec);
+        std::vector<double> c(nvec);
+        for (int j = 0; j < nvec; ++j) {
+          Pair(&fX[j], &sX[j]);
+          c[j] = kCoefficients[(j * 5 + nvec) % 6];
+        }
+        N_Vector fz, sz;
+        Pair(&fz, &sz);
+        if (alias >= 0) {
+          fz = fX[alias];
+          sz = sX[alias];
+        }
+        N_VLinearCombination(nvec, c.data(), fX.data(), fz);
+        N_VLinearCombination(nvec, c.data(), sX.data(), sz);
+        ExpectSameBits(fz, sz, avx ? "linear combination (avx)" : "linear combination (sse2)");
       }
-      N_Vector fz, sz;
-      Pair(&fz, &sz);
-      if (alias >= 0) {
-        fz = fX[alias];
-        sz = sX[alias];
-      }
-      N_VLinearCombination(nvec, c.data(), fX.data(), fz);
-      N_VLinearCombination(nvec, c.data(), sX.data(), sz);
-      ExpectSameBits(fz, sz, "linear combination");
     }
+    avx_ = true;
     std::vector<N_Vector> fY(nvec), sY(nvec), fZ(nvec), sZ(nvec);
     std::vector<double> a(nvec);
     N_Vector fx, sx;
