@@ -1,5 +1,7 @@
 #include "worker/sim/fixed_nvector.h"
 
+#include <immintrin.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -196,6 +198,44 @@ int LinearCombination(int nvec, sunrealtype* c, N_Vector* X, N_Vector z) {
   return 0;
 }
 
+// The same with 4-element AVX lanes (two per vector instead of four SSE2 pairs), chosen at
+// run time when the CPU has AVX: each lane performs the same IEEE multiply and add in the
+// same order (fp-contract is off for this file, and the target adds no FMA), so the bits
+// are those of LinearCombination() above; half the instructions on the hottest vector
+// operation (every stage, solution, error estimate and dense-output evaluation).
+// Each 4-element lane is loaded as two 16-byte halves: the right-hand side stores its
+// output in 16-byte pairs, and a 32-byte load of two 16-byte stores still in the store
+// buffer cannot be forwarded (it waits for both to reach the cache).
+typedef double Quad __attribute__((vector_size(32)));
+__attribute__((target("avx"))) inline Quad LoadQuad(const double* p) {
+  return Quad(
+      _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p)), _mm_loadu_pd(p + 2), 1));
+}
+__attribute__((target("avx"))) int LinearCombinationAvx(int nvec, sunrealtype* c, N_Vector* X,
+                                                        N_Vector z) {
+  static_assert(kP == 8);
+  const double* x0 = D(X[0]);
+  const double c0s = c[0];
+  const Quad c0 = Quad{c0s, c0s, c0s, c0s};
+  Quad a0 = c0 * LoadQuad(x0), a1 = c0 * LoadQuad(x0 + 4);
+  for (int j = 1; j < nvec; ++j) {
+    const double cjs = c[j];
+    const Quad cj = Quad{cjs, cjs, cjs, cjs};
+    if (X[j] == z) {  // the partial sum, as in LinearCombination()
+      a0 += cj * a0;
+      a1 += cj * a1;
+      continue;
+    }
+    const double* xj = D(X[j]);
+    a0 += cj * LoadQuad(xj);
+    a1 += cj * LoadQuad(xj + 4);
+  }
+  double* zd = D(z);
+  std::memcpy(zd, &a0, sizeof a0);
+  std::memcpy(zd + 4, &a1, sizeof a1);
+  return 0;
+}
+
 // Z_j = a_j x + Y_j (the fallback's N_VLinearSum(a_j, x, 1, Y_j, Z_j): every case of it
 // with b = 1 rounds as a_j x + y).
 int ScaleAddMulti(int nvec, sunrealtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
@@ -231,7 +271,7 @@ N_Vector Clone(N_Vector w) { return WithStorage(N_VCloneEmpty_Serial(w)); }
 
 }  // namespace
 
-N_Vector NewFixedVector(SUNContext ctx) {
+N_Vector NewFixedVector(SUNContext ctx, bool avx) {
   N_Vector v = N_VNewEmpty_Serial(kN, ctx);
   if (v == nullptr) return nullptr;
   N_Vector_Ops ops = v->ops;
@@ -254,7 +294,8 @@ N_Vector NewFixedVector(SUNContext ctx) {
   ops->nvmaxnormlocal = MaxNorm;
   ops->nvmin = Min;
   ops->nvminlocal = Min;
-  ops->nvlinearcombination = LinearCombination;
+  ops->nvlinearcombination =
+      avx && __builtin_cpu_supports("avx") ? LinearCombinationAvx : LinearCombination;
   ops->nvscaleaddmulti = ScaleAddMulti;
   ops->nvscalevectorarray = ScaleVectorArray;
   return WithStorage(v);
