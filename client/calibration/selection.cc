@@ -107,7 +107,8 @@ Comparison Selection::Compare(const Scored& s, const Scored& cur) const {
   return c;
 }
 
-StatusOr<int> Selection::TryShiftPairs(const Scored& current, Step* st) {
+StatusOr<int> Selection::TryShiftPairs(const Scored& current, Step* st, double rival_aicc,
+                                       double chat) {
   // The step's single shifts, best AICc first (st->tried is sorted).
   std::vector<size_t> singles;
   for (size_t i = 0; i < st->tried.size(); ++i) {
@@ -135,22 +136,31 @@ StatusOr<int> Selection::TryShiftPairs(const Scored& current, Step* st) {
       st->tried.push_back(std::move(s).value());
     }
   }
+  // Only the best pair can change the step's outcome: it alone is polished, and given the
+  // costly checks (fresh draws, bootstrap, held-out refits) when it comes within the
+  // ambiguity margin of `rival_aicc` (the effect about to be added) or beats it.
   int best = -1;
-  for (size_t i = first; i < st->tried.size(); ++i) {
-    Scored& s = st->tried[i];
-    if (current.aicc - s.aicc >= ctx_.rules.min_aicc_gain) {
-      PERCH_RETURN_IF_ERROR(Polish(&s));
+  for (size_t i = first; i < st->tried.size(); ++i)
+    if (best < 0 || st->tried[i].aicc < st->tried[static_cast<size_t>(best)].aicc)
+      best = static_cast<int>(i);
+  if (best >= 0) {
+    Scored& s = st->tried[static_cast<size_t>(best)];
+    PERCH_RETURN_IF_ERROR(Polish(&s));
+    if (current.aicc - s.aicc >= ctx_.rules.min_aicc_gain &&
+        (rival_aicc - s.aicc) / chat > -ctx_.rules.ambiguous_aicc) {
       PERCH_RETURN_IF_ERROR(Gof(&s));
       PERCH_RETURN_IF_ERROR(HeldOutOf(&s, &current));
     }
+  }
+  for (size_t i = first; i < st->tried.size(); ++i) {
+    const Scored& s = st->tried[i];
     st->vs.push_back(Compare(s, current));
     if (ctx_.log)
       ctx_.log("  step pair " + s.candidate.added() + ": deviance " + Fmt("%.1f", s.deviance) +
                ", dAICc " + Fmt("%+.1f", current.aicc - s.aicc) +
                (st->vs.back().beats ? " (beats " + st->from + ")" : ""));
-    if (st->vs.back().beats && (best < 0 || s.aicc < st->tried[static_cast<size_t>(best)].aicc))
-      best = static_cast<int>(i);
   }
+  if (best >= 0 && !st->vs[static_cast<size_t>(best)].beats) best = -1;
   return best;
 }
 
@@ -284,7 +294,7 @@ StatusOr<std::vector<Step>> Selection::Run(const Scored& baseline) {
         shifts_in + 2 <= r.max_shifts) {
       const std::string effect = best.candidate.added();
       const double effect_aicc = best.aicc;  // `best` is not valid once pairs are appended
-      auto pair = TryShiftPairs(current, &st);
+      auto pair = TryShiftPairs(current, &st, effect_aicc, chat);
       if (!pair.ok()) return pair.status();
       if (*pair >= 0) {
         const Scored& p = st.tried[static_cast<size_t>(*pair)];

@@ -128,10 +128,10 @@ class Selection {
   StatusOr<std::vector<Step>> Run(const Scored& baseline);
   Comparison Compare(const Scored& s, const Scored& current) const;
   /// Fits `st`'s best single base shifts (rules.pair_shifts) paired with every other one on
-  /// `current`, appends
-  /// them to st->tried / st->vs; the index of the best (lowest AICc) that beats `current`,
-  /// or -1.
-  StatusOr<int> TryShiftPairs(const Scored& current, Step* st);
+  /// `current`, appends them to st->tried / st->vs; the index of the best pair (lowest AICc)
+  /// when it beats `current`, or -1. Only that pair gets the costly checks, and only when
+  /// within the ambiguity margin (c-hat `chat`) of `rival_aicc`, the effect it competes with.
+  StatusOr<int> TryShiftPairs(const Scored& current, Step* st, double rival_aicc, double chat);
   bool can_hold_out() const { return ctx_.campaign->configurations.size() >= 2; }
   int n_trials() const { return static_cast<int>(ctx_.campaign->trials.size()); }
 
