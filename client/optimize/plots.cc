@@ -10,8 +10,9 @@
 namespace perch::optimize {
 namespace {
 
-constexpr double kWidth = 720, kHeight = 440;
-constexpr double kLeft = 70, kRight = 180, kTop = 40, kBottom = 55;
+// The legend sits right of the plot: kRight leaves room for labels of ~40 characters.
+constexpr double kWidth = 820, kHeight = 440;
+constexpr double kLeft = 70, kRight = 280, kTop = 40, kBottom = 55;
 
 std::string Tick(double v) {
   char buf[32];
@@ -57,15 +58,22 @@ void Draw(cairo_t* cr, const Chart& chart) {
   cairo_stroke(cr);
   for (int i = 0; i <= 5; ++i) {
     const std::string tx = Tick(x0 + (x1 - x0) * i / 5), ty = Tick(y1 - (y1 - y0) * i / 5);
-    cairo_move_to(cr, kLeft + pw * i / 5 - 12, kTop + ph + 16);
+    cairo_text_extents_t ex, ey;
+    cairo_text_extents(cr, tx.c_str(), &ex);
+    cairo_text_extents(cr, ty.c_str(), &ey);
+    cairo_move_to(cr, kLeft + pw * i / 5 - ex.width / 2, kTop + ph + 16);  // centred
     cairo_show_text(cr, tx.c_str());
-    cairo_move_to(cr, 8, kTop + ph * i / 5 + 4);
+    cairo_move_to(cr, kLeft - 6 - ey.width, kTop + ph * i / 5 + 4);  // right-aligned
     cairo_show_text(cr, ty.c_str());
   }
-  cairo_move_to(cr, kLeft + pw / 2 - 60, kHeight - 12);
+  cairo_text_extents_t lx_ext, ly_ext;
+  cairo_text_extents(cr, chart.x_label.c_str(), &lx_ext);
+  cairo_text_extents(cr, chart.y_label.c_str(), &ly_ext);
+  cairo_move_to(cr, kLeft + pw / 2 - lx_ext.width / 2, kHeight - 12);
   cairo_show_text(cr, chart.x_label.c_str());
   cairo_save(cr);
-  cairo_move_to(cr, 22, kTop + ph / 2 + 60);
+  // Left of the tick labels (at most ~40 px wide at 11 pt), centred on the plot's height.
+  cairo_move_to(cr, 16, kTop + ph / 2 + ly_ext.width / 2);
   cairo_rotate(cr, -M_PI / 2);
   cairo_show_text(cr, chart.y_label.c_str());
   cairo_restore(cr);

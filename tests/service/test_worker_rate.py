@@ -1,5 +1,7 @@
 """`perch workers` shows each worker's recent rate, not a lifetime average. A worker idles
-for 10 s after it starts, then runs a sweep of about 15 s alone (one thread): while the sweep runs,
+for 10 s after it starts, then runs a sweep alone (one thread; 604,800 trajectories: about
+15 s on an idle machine, a minute under a load of 12; 200 samples per cell took 3.6 s idle,
+too short to sample): while the sweep runs,
 the traj/s shown is within a factor of 1.5 of the rate its results arrive at in the store
 over the last 2 s (received_ms; a lifetime average, diluted by the idle start, would be
 0.2-0.6 of it over such a sweep); 5 s after the sweep ended the rate shown has fallen below a tenth of that (a
@@ -12,7 +14,7 @@ from harness import check, main
 
 SWEEP = """extends: $SRC/client/examples/vertical-wall.yaml
 name: worker-rate
-samples_per_cell: 200
+samples_per_cell: 800
 """
 
 
@@ -42,7 +44,7 @@ def test(c):
     sid = c.submit(sweep)
     pairs = []
     started = time.time()
-    while time.time() - started < 60:
+    while time.time() - started < 180:
         state = c.db_query("SELECT state FROM sweeps WHERE sweep_id = ?", sid)[0][0]
         if state != "running":
             break
