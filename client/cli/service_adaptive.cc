@@ -2,6 +2,7 @@
 
 #include <vector>
 
+#include "client/cli/service_commands.h"
 #include "client/envelope/adaptive_envelope.h"
 #include "client/envelope/adaptive_sequence.h"
 #include "service/client/adaptive_wire.h"
@@ -32,27 +33,20 @@ StatusOr<envelope::Envelope> FetchAdaptiveEnvelope(service::ServiceClient* clien
     std::vector<perch::v1::AdaptivePointState> points;
     perch::v1::AdaptiveStatus first_status;
     bool consistent = true;
-    uint32_t total = 1;
-    for (uint32_t first = 0; first < total;) {
-      perch::v1::ClientRequest req;
-      req.mutable_envelope()->set_sweep_id(sweep_id);
-      req.mutable_envelope()->set_first_cell(first);
-      req.mutable_envelope()->set_max_cells(4096);
-      auto reply = client->Call(req);
-      if (!reply.ok()) return reply.status();
-      if (first == 0) {
-        *spec = reply->spec();
-        total = reply->total_cells();
-        first_status = reply->adaptive();
-      } else if (reply->adaptive().rounds() != first_status.rounds() ||
-                 reply->total_cells() != total) {
-        consistent = false;
-        break;
-      }
-      if (reply->points_size() == 0) break;
-      for (const auto& p : reply->points()) points.push_back(p);
-      first = reply->first_cell() + static_cast<uint32_t>(reply->points_size());
-    }
+    uint32_t total = 0;
+    PERCH_RETURN_IF_ERROR(
+        ForEachEnvelopePage(client, sweep_id, [&](const perch::v1::ClientReply& r, bool first) {
+          if (first) {
+            *spec = r.spec();
+            total = r.total_cells();
+            first_status = r.adaptive();
+          } else if (r.adaptive().rounds() != first_status.rounds() || r.total_cells() != total) {
+            consistent = false;
+            return false;
+          }
+          for (const auto& p : r.points()) points.push_back(p);
+          return true;
+        }));
     if (!consistent) continue;
     if (!spec->has_adaptive()) {
       return Status::FailedPrecondition("sweep " + sweep_id + " is not adaptive");

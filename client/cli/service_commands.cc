@@ -304,9 +304,9 @@ void AddWorkersCommand(CLI::App& app, int* exit_code) {
   });
 }
 
-// Every cell of a sweep, page by page (partial while it runs).
-Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
-                  perch::v1::SweepSpec* spec, std::vector<runner::CellAggregate>* cells) {
+Status ForEachEnvelopePage(
+    service::ServiceClient* client, const std::string& sweep_id,
+    const std::function<bool(const perch::v1::ClientReply& reply, bool first)>& page) {
   uint32_t total = 1;
   for (uint32_t first = 0; first < total;) {
     perch::v1::ClientRequest req;
@@ -315,18 +315,28 @@ Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
     req.mutable_envelope()->set_max_cells(4096);
     auto reply = client->Call(req);
     if (!reply.ok()) return reply.status();
-    if (first == 0) {
-      *spec = reply->spec();
-      total = reply->total_cells();
-      cells->assign(total, runner::CellAggregate{});
-    }
-    if (reply->cells_size() == 0) break;
-    for (const auto& c : reply->cells()) {
-      if (c.cell() < total) (*cells)[c.cell()] = service::FromWire(c);
-    }
-    first = reply->first_cell() + static_cast<uint32_t>(reply->cells_size());
+    if (first == 0) total = reply->total_cells();
+    if (!page(*reply, first == 0)) return Status::Ok();
+    const auto count = static_cast<uint32_t>(reply->cells_size() + reply->points_size());
+    if (count == 0) break;
+    first = reply->first_cell() + count;
   }
   return Status::Ok();
+}
+
+// Every cell of a sweep, page by page (partial while it runs).
+Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
+                  perch::v1::SweepSpec* spec, std::vector<runner::CellAggregate>* cells) {
+  return ForEachEnvelopePage(client, sweep_id, [&](const perch::v1::ClientReply& r, bool first) {
+    if (first) {
+      *spec = r.spec();
+      cells->assign(r.total_cells(), runner::CellAggregate{});
+    }
+    for (const auto& c : r.cells()) {
+      if (c.cell() < cells->size()) (*cells)[c.cell()] = service::FromWire(c);
+    }
+    return true;
+  });
 }
 
 std::string SubmitterName() { return UserName(); }

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -28,6 +29,13 @@ void AddServiceFlags(CLI::App* cmd, ServiceFlags* flags);
 /// coordinator that stops answering is reported on stderr as "perch COMMAND: ...").
 StatusOr<std::unique_ptr<service::ServiceClient>> ConnectToCoordinator(const ServiceFlags& flags,
                                                                        const char* command);
+
+/// Reads a sweep's envelope replies page by page from its first cell (or point, for an
+/// adaptive sweep) to the total the first reply gives, calling `page` with each reply and
+/// whether it is the first; stops early at an empty page or when `page` returns false.
+Status ForEachEnvelopePage(
+    service::ServiceClient* client, const std::string& sweep_id,
+    const std::function<bool(const perch::v1::ClientReply& reply, bool first)>& page);
 
 /// Every cell of a sweep, page by page (partial while it runs), and its resolved spec.
 Status FetchCells(service::ServiceClient* client, const std::string& sweep_id,
