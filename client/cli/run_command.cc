@@ -31,6 +31,16 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 
+// samples.csv of a run that asked for it (null otherwise): a fresh file, or, resuming, the
+// interrupted one cut back to the bytes of the last job it had written.
+StatusOr<std::unique_ptr<SamplesCsv>> OpenRunSamples(const std::string& out_dir,
+                                                     const runner::SweepProgram& program,
+                                                     const RunState& state, bool resuming) {
+  if (!state.samples_csv) return std::unique_ptr<SamplesCsv>();
+  return SamplesCsv::Open(out_dir + "/samples.csv", program,
+                          resuming ? static_cast<long>(state.samples_csv_bytes) : -1);
+}
+
 void OnInterrupt(int) {
   if (g_stop.exchange(true)) {
     std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends at once
@@ -123,14 +133,10 @@ int ExecuteAdaptive(const RunOptions& o, const std::string& out_dir, const RunSt
     }
   }
   envelope::AdaptiveRunOptions options;
-  std::unique_ptr<SamplesCsv> samples;
-  if (state.samples_csv) {
-    auto opened = SamplesCsv::Open(out_dir + "/samples.csv", **program,
-                                   resuming ? static_cast<long>(state.samples_csv_bytes) : -1);
-    if (!opened.ok()) return Fail(1, opened.status());
-    samples = std::move(*opened);
-    options.samples = samples.get();
-  }
+  auto opened = OpenRunSamples(out_dir, **program, state, resuming);
+  if (!opened.ok()) return Fail(1, opened.status());
+  std::unique_ptr<SamplesCsv> samples = std::move(*opened);
+  options.samples = samples.get();
   auto save = [&]() -> Status {
     if (samples) {
       samples->Flush();
@@ -227,13 +233,9 @@ int Execute(const RunOptions& o, const std::string& out_dir, RunState state) {
     envelope::RemoveStaleOutputs(out_dir, /*keep_samples=*/false);
   }
 
-  std::unique_ptr<SamplesCsv> samples;
-  if (state.samples_csv) {
-    auto opened = SamplesCsv::Open(out_dir + "/samples.csv", **program,
-                                   resuming ? static_cast<long>(state.samples_csv_bytes) : -1);
-    if (!opened.ok()) return Fail(1, opened.status());
-    samples = std::move(*opened);
-  }
+  auto opened = OpenRunSamples(out_dir, **program, state, resuming);
+  if (!opened.ok()) return Fail(1, opened.status());
+  std::unique_ptr<SamplesCsv> samples = std::move(*opened);
 
   const perch::v1::SweepSpec& spec = state.spec;
   const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
