@@ -172,11 +172,11 @@ TEST(FitTest, AShiftNeverScoresBelowTheModelItExtends) {
 }
 
 // Two parts off at once (joint friction x1.35, pads x1.2, wall x0.65 as perturbed lab 10):
-// each shift alone gains little
-// once the wall nuisance has absorbed what it can, but the pair, screened along its second
-// shift and searched from both screening passes' best points (search_each_pass), finds the
-// lab. Data from Perch's own model here: this checks the search, not the naming (the
-// calibration study names on the independent twin).
+// the pair, started from the joint-friction fit and screened along its second shift, finds
+// the lab. Data from Perch's own model here: this checks the pair's search, not the naming
+// (the calibration study names on the independent twin). It also passes without
+// search_each_pass: that option was needed on the full perturbed lab 10 (nine parts off),
+// which this three-part lab does not reproduce.
 TEST(FitTest, APairOfShiftsFindsALabOffInTwoParts) {
   const std::vector<Condition> conditions =
       VerticalGrid({0.5, 0.8, 1.2, 1.8, 2.4, 3.0, 3.6}, {0.0, 0.6});
